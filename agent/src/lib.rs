@@ -1,0 +1,3 @@
+//! The agent process (skeleton; built in issue 4).
+mod result;
+pub use result::*;

@@ -1,0 +1,96 @@
+//! `<out>/agent-<id>.json`: what one agent process reports when it stops.
+//! The mission report (`cbba-report`) merges these files; keep fields
+//! additive so older files still parse.
+
+use serde::{Deserialize, Serialize};
+
+/// How the agent process ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AgentStatus {
+    /// Every live agent was known converged on this agent's digest.
+    Done,
+    /// Converged with the agents it could hear, while live agents stayed
+    /// unreachable (a partition that did not heal): `unreachable` says who.
+    Split,
+    /// `--timeout` expired before agreement; the state is what it had.
+    Timeout,
+    /// Stopped by SIGINT/SIGTERM before agreement.
+    Interrupted,
+}
+
+/// One leg of the committed trajectory: from the previous task (or the
+/// start) to `task`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LegResult {
+    pub task: String,
+    /// Departure time of the leg (s).
+    pub depart: f64,
+    /// Arrival time of the committed trajectory (s).
+    pub arrival: f64,
+    /// Arrival time that the winning bid was computed with (s); equals
+    /// `arrival` because commits come from the bid cache.
+    pub bid_arrival: f64,
+    /// Planner cost of the leg.
+    pub cost: f64,
+    pub lower_bound: f64,
+    /// Bezier curves of (x, y, z, t) control points.
+    pub control_points: Vec<Vec<[f64; 4]>>,
+}
+
+/// The agent's view of one task at the end.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TaskView {
+    pub task: String,
+    /// Winning agent id as this agent knows it.
+    pub winner: Option<usize>,
+    /// Winning bid as this agent knows it.
+    pub bid: f64,
+}
+
+/// Message and fault counters.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Counters {
+    pub messages_sent: u64,
+    pub messages_received: u64,
+    /// Undecodable, foreign-mission, impostor or invalid messages dropped.
+    pub messages_rejected: u64,
+    /// Messages from agents that are not neighbours under the topology.
+    pub messages_ignored: u64,
+    pub netem_dropped: u64,
+    pub netem_delayed: u64,
+    pub netem_duplicated: u64,
+    pub gcs_solves: u64,
+    pub cache_hits: u64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AgentResult {
+    pub id: usize,
+    pub name: String,
+    pub mission: String,
+    /// Hex of `Scenario::mission_hash()`, so files of other runs are caught.
+    pub mission_hash: String,
+    pub status: AgentStatus,
+    /// Selection order.
+    pub bundle: Vec<String>,
+    /// Execution order.
+    pub path: Vec<String>,
+    /// Arrival time at each task of `path` (s).
+    pub arrivals: Vec<f64>,
+    /// Arrival at the last task plus its service time; 0 with no tasks.
+    pub finish_time: f64,
+    pub legs: Vec<LegResult>,
+    pub tasks: Vec<TaskView>,
+    /// Hex digest of (y, z) at the end: equal digests mean agreement.
+    pub digest: String,
+    /// Peers whose liveliness token vanished (their tasks were re-auctioned).
+    pub dead: Vec<usize>,
+    /// Live peers never heard (or no longer heard) when it stopped.
+    pub unreachable: Vec<usize>,
+    pub counters: Counters,
+    /// Seconds from process start to the last change of its state.
+    pub converged_after_s: f64,
+    /// Seconds from process start to writing this file.
+    pub wall_time_s: f64,
+}

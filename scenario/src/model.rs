@@ -1,0 +1,414 @@
+//! The scenario file's data model (DESIGN.md §3). The serde structs are the
+//! file format: `deny_unknown_fields` everywhere, defaults documented on
+//! each field. [`crate::Scenario`] is the resolved, validated form.
+
+use serde::{Deserialize, Serialize};
+
+/// A 3-vector in metres (or m/s for velocities).
+pub type Vec3 = [f64; 3];
+
+/// The raw file, exactly as written. Resolved into [`crate::Scenario`].
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    pub mission: Mission,
+    pub world: World,
+    pub agent_defaults: AgentDefaults,
+    pub agents: Vec<AgentSpec>,
+    pub tasks: Vec<Task>,
+    #[serde(default)]
+    pub planner: Planner,
+    #[serde(default)]
+    pub comms: Comms,
+    /// Absent means a perfect network (no emulated faults).
+    #[serde(default)]
+    pub netem: Option<NetemConfig>,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Mission {
+    /// Names the mission in zenoh key expressions and the output folder, so it
+    /// is restricted to `[A-Za-z0-9_.-]`.
+    pub name: String,
+    /// Planning horizon in seconds: every trajectory ends by then.
+    pub horizon: f64,
+    /// Seeds every random choice (rounding, netem), so runs repeat.
+    #[serde(default)]
+    pub seed: u64,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct World {
+    /// Lower corner of the flyable box (m).
+    pub min: Vec3,
+    /// Upper corner of the flyable box (m).
+    pub max: Vec3,
+    /// Static boxes: buildings and no-fly zones.
+    #[serde(default)]
+    pub obstacles: Vec<StaticObstacle>,
+    /// Boxes moving at constant velocity during [start, end].
+    #[serde(default)]
+    pub moving_obstacles: Vec<MovingObstacle>,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum ObstacleKind {
+    Building,
+    NoFly,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct StaticObstacle {
+    pub name: String,
+    /// Only changes how it is drawn: both kinds are hard constraints.
+    pub kind: ObstacleKind,
+    pub min: Vec3,
+    pub max: Vec3,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MovingObstacle {
+    pub name: String,
+    /// The box at t = 0 (it is only present during [start, end]).
+    pub min: Vec3,
+    pub max: Vec3,
+    /// m/s; the box at time t is [min + v t, max + v t].
+    pub velocity: Vec3,
+    /// When it appears (s). Default 0.
+    #[serde(default)]
+    pub start: f64,
+    /// When it disappears (s). Default: the horizon (filled in at load).
+    #[serde(default)]
+    pub end: Option<f64>,
+}
+
+impl MovingObstacle {
+    /// The time the box disappears, resolved at load.
+    pub fn end_time(&self) -> f64 {
+        self.end.unwrap_or(f64::INFINITY)
+    }
+
+    /// The box (without inflation) at time `t`, or `None` when absent then.
+    pub fn box_at(&self, t: f64) -> Option<(Vec3, Vec3)> {
+        if t < self.start || t > self.end_time() {
+            return None;
+        }
+        let mut lo = self.min;
+        let mut hi = self.max;
+        for k in 0..3 {
+            lo[k] += self.velocity[k] * t;
+            hi[k] += self.velocity[k] * t;
+        }
+        Some((lo, hi))
+    }
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct AgentDefaults {
+    /// m/s, enforced on every Bezier segment.
+    pub max_speed: f64,
+    /// Most tasks one agent may hold. Signed so that a negative value gets a
+    /// clear message instead of a type error.
+    pub capacity: i64,
+    /// Obstacles are inflated by this (m).
+    pub radius: f64,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct AgentSpec {
+    pub name: String,
+    /// Position at t = 0 (m).
+    pub start: Vec3,
+    #[serde(default)]
+    pub max_speed: Option<f64>,
+    #[serde(default)]
+    pub capacity: Option<i64>,
+    #[serde(default)]
+    pub radius: Option<f64>,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Task {
+    pub name: String,
+    /// Position at t = 0; at time t it is `position + velocity * t`.
+    pub position: Vec3,
+    /// Default 0 (a static task).
+    #[serde(default)]
+    pub velocity: Vec3,
+    /// [earliest, latest] arrival (s). Default [0, horizon] (filled at load).
+    #[serde(default)]
+    pub window: Option<[f64; 2]>,
+    pub reward: f64,
+    /// Service time at the task (s): the next leg departs this much later.
+    #[serde(default)]
+    pub duration: f64,
+}
+
+impl Task {
+    /// Position at time `t`.
+    pub fn position_at(&self, t: f64) -> Vec3 {
+        [
+            self.position[0] + self.velocity[0] * t,
+            self.position[1] + self.velocity[1] * t,
+            self.position[2] + self.velocity[2] * t,
+        ]
+    }
+
+    /// The arrival window, resolved at load.
+    pub fn window(&self) -> [f64; 2] {
+        self.window.unwrap_or([0.0, f64::INFINITY])
+    }
+
+    pub fn is_moving(&self) -> bool {
+        self.velocity != [0.0; 3]
+    }
+}
+
+/// How bids are computed.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Bids {
+    /// Leg costs from ST-GCS trajectories (the paper's method).
+    #[default]
+    Stgcs,
+    /// Leg costs from straight lines (the "Euclidean bids" baseline).
+    StraightLine,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Weights {
+    /// Per second of flight. Must be > 0 for the planner's exact time cap.
+    pub time: f64,
+    /// Per metre flown.
+    pub distance: f64,
+    /// Per metre of second difference of control points.
+    pub smooth: f64,
+}
+
+impl Default for Weights {
+    fn default() -> Self {
+        Weights { time: 1.0, distance: 0.02, smooth: 0.01 }
+    }
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Planner {
+    /// Default "stgcs".
+    #[serde(default)]
+    pub bids: Bids,
+    /// Bezier degree per set. Default 3.
+    #[serde(default = "default_order")]
+    pub order: u32,
+    /// Minimum time between consecutive control points, λε (s). Default 0.05.
+    #[serde(default = "default_min_dt")]
+    pub min_dt: f64,
+    #[serde(default)]
+    pub weights: Weights,
+    /// Distinct paths tried by randomised rounding. Default 10.
+    #[serde(default = "default_rounding_paths")]
+    pub rounding_paths: u32,
+    /// Random walks drawn to find those paths. Default 100.
+    #[serde(default = "default_rounding_trials")]
+    pub rounding_trials: u32,
+    /// Cap each new bid at the previous bid in the bundle (Johnson et al.),
+    /// which keeps CBBA convergent for travel-time scores. Default true.
+    #[serde(default = "default_true")]
+    pub bid_warping: bool,
+}
+
+fn default_order() -> u32 {
+    3
+}
+fn default_min_dt() -> f64 {
+    0.05
+}
+fn default_rounding_paths() -> u32 {
+    10
+}
+fn default_rounding_trials() -> u32 {
+    100
+}
+fn default_true() -> bool {
+    true
+}
+
+impl Default for Planner {
+    fn default() -> Self {
+        Planner {
+            bids: Bids::default(),
+            order: default_order(),
+            min_dt: default_min_dt(),
+            weights: Weights::default(),
+            rounding_paths: default_rounding_paths(),
+            rounding_trials: default_rounding_trials(),
+            bid_warping: true,
+        }
+    }
+}
+
+/// Who hears whom. Links are symmetric.
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub enum Topology {
+    #[default]
+    Full,
+    /// i hears i-1 and i+1 (mod n).
+    Ring,
+    /// i hears i-1 and i+1.
+    Line,
+    /// Agent 0 is the hub.
+    Star,
+    /// Agents hear each other when their start positions are within this (m).
+    Range(f64),
+}
+
+impl<'de> Deserialize<'de> for Topology {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct RangeTable {
+            range: f64,
+        }
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Raw {
+            Name(String),
+            Range(RangeTable),
+        }
+        let expected = r#"expected "full", "ring", "line", "star" or { range = metres }"#;
+        match Raw::deserialize(d)
+            .map_err(|_| serde::de::Error::custom(format!("invalid topology: {expected}")))?
+        {
+            Raw::Name(n) => match n.as_str() {
+                "full" => Ok(Topology::Full),
+                "ring" => Ok(Topology::Ring),
+                "line" => Ok(Topology::Line),
+                "star" => Ok(Topology::Star),
+                other => Err(serde::de::Error::custom(format!(
+                    "unknown topology \"{other}\": {expected}"
+                ))),
+            },
+            Raw::Range(r) => Ok(Topology::Range(r.range)),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Comms {
+    #[serde(default)]
+    pub topology: Topology,
+    /// Re-publish period: messages sent before discovery are lost. Default 100.
+    #[serde(default = "default_heartbeat")]
+    pub heartbeat_ms: u64,
+    /// No local change for this long counts as converged. Default 1000.
+    #[serde(default = "default_quiet")]
+    pub quiet_ms: u64,
+    /// Agent i listens on tcp/127.0.0.1:(base_port + i). Default 7447.
+    #[serde(default = "default_base_port")]
+    pub base_port: u16,
+}
+
+fn default_heartbeat() -> u64 {
+    100
+}
+fn default_quiet() -> u64 {
+    1000
+}
+fn default_base_port() -> u16 {
+    7447
+}
+
+impl Default for Comms {
+    fn default() -> Self {
+        Comms {
+            topology: Topology::Full,
+            heartbeat_ms: default_heartbeat(),
+            quiet_ms: default_quiet(),
+            base_port: default_base_port(),
+        }
+    }
+}
+
+/// Default fault model of every directed link (DESIGN.md §7).
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct NetemConfig {
+    /// Fixed one-way delay (ms).
+    #[serde(default)]
+    pub delay_ms: f64,
+    /// Uniform extra delay in [0, jitter_ms] (ms); reorders messages.
+    #[serde(default)]
+    pub jitter_ms: f64,
+    /// Bernoulli loss probability.
+    #[serde(default)]
+    pub loss: f64,
+    /// Probability that a delivered message is delivered twice.
+    #[serde(default)]
+    pub duplicate: f64,
+    /// Probability that a message is held back by an extra `reorder_ms`.
+    #[serde(default)]
+    pub reorder: f64,
+    /// Extra delay of a reordered message (ms). Default 0 means 2 × delay + jitter.
+    #[serde(default)]
+    pub reorder_ms: f64,
+    /// Bursty loss; applied on top of `loss`.
+    #[serde(default)]
+    pub gilbert_elliott: Option<GilbertElliott>,
+    /// Time windows during which only agents in the same group hear each other.
+    #[serde(default)]
+    pub partitions: Vec<Partition>,
+}
+
+/// Two-state Markov loss (Gilbert-Elliott), stepped once per message.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct GilbertElliott {
+    /// P(good -> bad) per message.
+    pub p_good_bad: f64,
+    /// P(bad -> good) per message.
+    pub p_bad_good: f64,
+    /// Loss probability in the good state. Default 0.
+    #[serde(default)]
+    pub loss_good: f64,
+    /// Loss probability in the bad state. Default 1.
+    #[serde(default = "one")]
+    pub loss_bad: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Partition {
+    /// Milliseconds after the agent's start.
+    pub start_ms: u64,
+    /// Milliseconds after the agent's start; the partition heals then.
+    /// Absent: it never heals.
+    #[serde(default)]
+    pub end_ms: Option<u64>,
+    /// Agent ids; agents in different groups (or in none) cannot talk.
+    pub groups: Vec<Vec<usize>>,
+}
+
+impl Partition {
+    pub fn active(&self, elapsed_ms: u64) -> bool {
+        elapsed_ms >= self.start_ms && self.end_ms.is_none_or(|e| elapsed_ms < e)
+    }
+
+    /// Whether `a` and `b` can talk while this partition is active.
+    pub fn same_side(&self, a: usize, b: usize) -> bool {
+        self.groups.iter().any(|g| g.contains(&a) && g.contains(&b))
+    }
+}
