@@ -91,10 +91,7 @@ impl Scenario {
     pub fn from_toml(text: &str, path: impl AsRef<Path>) -> Result<Scenario> {
         let file = path.as_ref().to_path_buf();
         let raw: ScenarioFile = toml::from_str(text).map_err(|e| {
-            let (line, column) = e
-                .span()
-                .map(|s| line_col(text, s.start))
-                .unwrap_or((1, 1));
+            let (line, column) = e.span().map(|s| line_col(text, s.start)).unwrap_or((1, 1));
             ScenarioError::Parse {
                 file: file.clone(),
                 line,
@@ -122,9 +119,7 @@ impl Scenario {
     /// The agents `id` hears under the configured topology (sorted, without `id`).
     pub fn neighbours(&self, id: usize) -> Vec<usize> {
         let n = self.agents.len();
-        (0..n)
-            .filter(|&j| j != id && self.linked(id, j))
-            .collect()
+        (0..n).filter(|&j| j != id && self.linked(id, j)).collect()
     }
 
     /// Whether agents `a` and `b` are linked by the topology (symmetric).

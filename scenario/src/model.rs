@@ -196,7 +196,11 @@ pub struct Weights {
 
 impl Default for Weights {
     fn default() -> Self {
-        Weights { time: 1.0, distance: 0.02, smooth: 0.01 }
+        Weights {
+            time: 1.0,
+            distance: 0.02,
+            smooth: 0.01,
+        }
     }
 }
 

@@ -77,7 +77,10 @@ impl Check {
             if min[k] >= max[k] {
                 return self.fail(
                     field,
-                    format!("box is empty or inverted: min {min:?} is not below max {max:?} on axis {}", axis(k)),
+                    format!(
+                        "box is empty or inverted: min {min:?} is not below max {max:?} on axis {}",
+                        axis(k)
+                    ),
                 );
             }
         }
@@ -91,7 +94,10 @@ impl Check {
                 return self.fail(format!("{list}[{i}].name"), "must not be empty");
             }
             if !seen.insert(n) {
-                return self.fail(format!("{list}[{i}].name"), format!("duplicate name \"{n}\""));
+                return self.fail(
+                    format!("{list}[{i}].name"),
+                    format!("duplicate name \"{n}\""),
+                );
             }
         }
         Ok(())
@@ -109,11 +115,23 @@ fn inside_inflated(p: &Vec3, lo: &Vec3, hi: &Vec3, r: f64) -> bool {
 
 pub(crate) fn resolve(raw: ScenarioFile, file: PathBuf) -> R<Scenario> {
     let c = Check { file };
-    let ScenarioFile { mission, mut world, agent_defaults: d, agents, mut tasks, planner, comms, netem } = raw;
+    let ScenarioFile {
+        mission,
+        mut world,
+        agent_defaults: d,
+        agents,
+        mut tasks,
+        planner,
+        comms,
+        netem,
+    } = raw;
 
     // [mission]
     if mission.name.is_empty()
-        || !mission.name.chars().all(|ch| ch.is_ascii_alphanumeric() || "_-.".contains(ch))
+        || !mission
+            .name
+            .chars()
+            .all(|ch| ch.is_ascii_alphanumeric() || "_-.".contains(ch))
     {
         return c.fail(
             "mission.name",
@@ -127,11 +145,17 @@ pub(crate) fn resolve(raw: ScenarioFile, file: PathBuf) -> R<Scenario> {
     c.boxed("world", &world.min, &world.max)?;
     let names = world.obstacles.iter().map(|o| o.name.as_str());
     c.unique("world.obstacles", names)?;
-    c.unique("world.moving_obstacles", world.moving_obstacles.iter().map(|o| o.name.as_str()))?;
+    c.unique(
+        "world.moving_obstacles",
+        world.moving_obstacles.iter().map(|o| o.name.as_str()),
+    )?;
     for o in &world.obstacles {
         c.boxed(&format!("world.obstacles \"{}\"", o.name), &o.min, &o.max)?;
         if world.moving_obstacles.iter().any(|m| m.name == o.name) {
-            return c.fail(format!("world.obstacles \"{}\"", o.name), "name is also used by a moving obstacle");
+            return c.fail(
+                format!("world.obstacles \"{}\"", o.name),
+                "name is also used by a moving obstacle",
+            );
         }
     }
     for o in &mut world.moving_obstacles {
@@ -142,7 +166,10 @@ pub(crate) fn resolve(raw: ScenarioFile, file: PathBuf) -> R<Scenario> {
         let end = o.end.unwrap_or(horizon);
         c.finite(&format!("{f}.end"), end)?;
         if end < o.start {
-            return c.fail(format!("{f}.end"), format!("{end} is before start {}", o.start));
+            return c.fail(
+                format!("{f}.end"),
+                format!("{end} is before start {}", o.start),
+            );
         }
         o.end = Some(end);
     }
@@ -150,7 +177,10 @@ pub(crate) fn resolve(raw: ScenarioFile, file: PathBuf) -> R<Scenario> {
     // [agent_defaults] and [[agents]]
     c.positive("agent_defaults.max_speed", d.max_speed)?;
     if d.capacity < 0 {
-        return c.fail("agent_defaults.capacity", format!("must be >= 0, got {}", d.capacity));
+        return c.fail(
+            "agent_defaults.capacity",
+            format!("must be >= 0, got {}", d.capacity),
+        );
     }
     c.non_negative("agent_defaults.radius", d.radius)?;
     if agents.is_empty() {
@@ -165,7 +195,10 @@ pub(crate) fn resolve(raw: ScenarioFile, file: PathBuf) -> R<Scenario> {
         c.positive(&format!("{f}.max_speed"), max_speed)?;
         let capacity = a.capacity.unwrap_or(d.capacity);
         if capacity < 0 {
-            return c.fail(format!("{f}.capacity"), format!("must be >= 0, got {capacity}"));
+            return c.fail(
+                format!("{f}.capacity"),
+                format!("must be >= 0, got {capacity}"),
+            );
         }
         let radius = a.radius.unwrap_or(d.radius);
         c.non_negative(&format!("{f}.radius"), radius)?;
@@ -184,7 +217,10 @@ pub(crate) fn resolve(raw: ScenarioFile, file: PathBuf) -> R<Scenario> {
             if inside_inflated(&a.start, &o.min, &o.max, radius) {
                 return c.fail(
                     format!("{f}.start"),
-                    format!("{:?} is inside obstacle \"{}\" inflated by radius {radius}", a.start, o.name),
+                    format!(
+                        "{:?} is inside obstacle \"{}\" inflated by radius {radius}",
+                        a.start, o.name
+                    ),
                 );
             }
         }
@@ -198,9 +234,19 @@ pub(crate) fn resolve(raw: ScenarioFile, file: PathBuf) -> R<Scenario> {
                 }
             }
         }
-        resolved.push(Agent { id, name: a.name, start: a.start, max_speed, capacity: capacity as usize, radius });
+        resolved.push(Agent {
+            id,
+            name: a.name,
+            start: a.start,
+            max_speed,
+            capacity: capacity as usize,
+            radius,
+        });
     }
-    let min_radius = resolved.iter().map(|a| a.radius).fold(f64::INFINITY, f64::min);
+    let min_radius = resolved
+        .iter()
+        .map(|a| a.radius)
+        .fold(f64::INFINITY, f64::min);
 
     // [[tasks]]
     c.unique("tasks", tasks.iter().map(|t| t.name.as_str()))?;
@@ -214,7 +260,10 @@ pub(crate) fn resolve(raw: ScenarioFile, file: PathBuf) -> R<Scenario> {
         c.finite(&format!("{f}.window"), w[0])?;
         c.finite(&format!("{f}.window"), w[1])?;
         if w[0] > w[1] {
-            return c.fail(format!("{f}.window"), format!("{w:?} is inverted: earliest is after latest"));
+            return c.fail(
+                format!("{f}.window"),
+                format!("{w:?} is inverted: earliest is after latest"),
+            );
         }
         if w[0] < 0.0 || w[1] > horizon {
             return c.fail(
@@ -241,7 +290,10 @@ pub(crate) fn resolve(raw: ScenarioFile, file: PathBuf) -> R<Scenario> {
         if lo > hi {
             return c.fail(
                 format!("{f}.position"),
-                format!("the task is outside the world box {:?}..{:?} during its whole window {w:?}", world.min, world.max),
+                format!(
+                    "the task is outside the world box {:?}..{:?} during its whole window {w:?}",
+                    world.min, world.max
+                ),
             );
         }
         if !t.is_moving() {
@@ -273,7 +325,10 @@ pub(crate) fn resolve(raw: ScenarioFile, file: PathBuf) -> R<Scenario> {
     if planner.min_dt * planner.order as f64 > horizon {
         return c.fail(
             "planner.min_dt",
-            format!("{} × order {} exceeds the horizon {horizon}: no segment fits", planner.min_dt, planner.order),
+            format!(
+                "{} × order {} exceeds the horizon {horizon}: no segment fits",
+                planner.min_dt, planner.order
+            ),
         );
     }
 
@@ -290,7 +345,11 @@ pub(crate) fn resolve(raw: ScenarioFile, file: PathBuf) -> R<Scenario> {
     if comms.base_port as usize + resolved.len() > u16::MAX as usize {
         return c.fail(
             "comms.base_port",
-            format!("{} + {} agents exceeds port 65535", comms.base_port, resolved.len()),
+            format!(
+                "{} + {} agents exceeds port 65535",
+                comms.base_port,
+                resolved.len()
+            ),
         );
     }
 
@@ -312,7 +371,10 @@ pub(crate) fn resolve(raw: ScenarioFile, file: PathBuf) -> R<Scenario> {
             let f = format!("netem.partitions[{i}]");
             if let Some(e) = p.end_ms {
                 if e < p.start_ms {
-                    return c.fail(format!("{f}.end_ms"), format!("{e} is before start_ms {}", p.start_ms));
+                    return c.fail(
+                        format!("{f}.end_ms"),
+                        format!("{e} is before start_ms {}", p.start_ms),
+                    );
                 }
             }
             let mut seen = BTreeSet::new();
@@ -321,11 +383,17 @@ pub(crate) fn resolve(raw: ScenarioFile, file: PathBuf) -> R<Scenario> {
                     if a >= resolved.len() {
                         return c.fail(
                             format!("{f}.groups"),
-                            format!("agent id {a} is out of range: the scenario has {} agents", resolved.len()),
+                            format!(
+                                "agent id {a} is out of range: the scenario has {} agents",
+                                resolved.len()
+                            ),
                         );
                     }
                     if !seen.insert(a) {
-                        return c.fail(format!("{f}.groups"), format!("agent id {a} is in two groups"));
+                        return c.fail(
+                            format!("{f}.groups"),
+                            format!("agent id {a} is in two groups"),
+                        );
                     }
                 }
             }
