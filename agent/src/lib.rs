@@ -1,3 +1,38 @@
-//! The agent process (skeleton; built in issue 4).
+//! The agent process of cbba-stgcs (DESIGN.md §6): one OS process per agent,
+//! local CBBA bidding with ST-GCS (or straight-line) bids, y/z/s exchanged
+//! over zenoh pub/sub through the [`netem`] fault layer, no coordinator.
+//!
+//! # Model
+//!
+//! Each agent i holds CBBA state (bᵢ, pᵢ, yᵢ, zᵢ, sᵢ) and repeats: bid
+//! (bundle building), publish, merge every neighbour's message with the
+//! consensus table, rebuild, re-publish on change and on a heartbeat. It is
+//! converged when its state has been quiet for `quiet_ms` and every
+//! neighbour's latest digest of (y, z) equals its own, and done when gossip
+//! shows every live agent converged on that digest (see [`run`] for
+//! membership: dead, finished, unreachable peers). The committed
+//! trajectory then comes from the scorer's cache, so the arrival times it
+//! was bid with are the ones committed.
+//!
+//! Wire: key expressions `cbba/<mission>/state/<id>`, `.../plan/<id>`,
+//! liveliness `.../alive/<id>`; state messages are bincode 2 of
+//! [`StateMessage`] (version, mission hash, CBBA message, digest, gossip),
+//! size-limited and validated; rejects are counted, never fatal.
+//!
+//! Netem: the scenario's `[netem]` table is the default of every link and
+//! `--netem SPEC` overrides it field by field (partitions always come from
+//! the file); see [`netem::NetemSpec`].
+
+mod config;
+mod error;
 mod result;
+mod runtime;
+mod transport;
+mod wire;
+
+pub use config::{AgentConfig, Args};
+pub use error::{AgentError, Result};
 pub use result::*;
+pub use runtime::{run, write_result};
+pub use transport::{zenoh_config, Inbound, Transport};
+pub use wire::{Gossip, Keys, Reject, StateMessage, MAX_MESSAGE_BYTES, WIRE_VERSION};

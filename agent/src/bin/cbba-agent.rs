@@ -1,1 +1,91 @@
-fn main() {}
+//! `cbba-agent --config FILE --id N [--out DIR] [--netem SPEC] [--listen EP]
+//! [--connect EP]... [--timeout S] [--split-after S] [--linger S]`
+//!
+//! Exit codes: 0 done (or split), 1 environment failure (zenoh, files),
+//! 2 bad arguments or config, 3 timeout, 130 interrupted.
+
+use agent::{AgentStatus, Args};
+use clap::Parser;
+use std::process::ExitCode;
+use tracing_subscriber::EnvFilter;
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let config = match args.into_config() {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("cbba-agent: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    if let Err(e) = std::fs::create_dir_all(&config.out) {
+        eprintln!("cbba-agent: {}: {e}", config.out.display());
+        return ExitCode::from(1);
+    }
+    let appender =
+        tracing_appender::rolling::never(&config.out, format!("agent-{}.log", config.id));
+    let (writer, _guard) = tracing_appender::non_blocking(appender);
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info,zenoh=warn")),
+        )
+        .with_writer(writer)
+        .with_ansi(false)
+        .init();
+
+    let runtime = match tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+    {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("cbba-agent: cannot start the tokio runtime: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    let id = config.id;
+    let timeout = config.timeout;
+    match runtime.block_on(agent::run(config, shutdown_signal())) {
+        Ok(r) => match r.status {
+            AgentStatus::Done | AgentStatus::Split => ExitCode::SUCCESS,
+            AgentStatus::Timeout => {
+                eprintln!(
+                    "cbba-agent {id}: no agreement within --timeout {:.1} s (state written)",
+                    timeout.as_secs_f64()
+                );
+                ExitCode::from(3)
+            }
+            AgentStatus::Interrupted => {
+                eprintln!("cbba-agent {id}: interrupted");
+                ExitCode::from(130)
+            }
+        },
+        Err(e) => {
+            tracing::error!("{e}");
+            eprintln!("cbba-agent {id}: {e}");
+            ExitCode::from(if e.is_usage() { 2 } else { 1 })
+        }
+    }
+}
+
+/// Resolves on SIGINT or SIGTERM.
+async fn shutdown_signal() {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let term = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let term = std::future::pending::<()>();
+    tokio::select! {
+        _ = ctrl_c => {}
+        _ = term => {}
+    }
+}

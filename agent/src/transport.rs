@@ -1,0 +1,160 @@
+//! The zenoh side: one peer session, publishers for state and plan, a
+//! subscriber on every agent's state, a liveliness token and a liveliness
+//! subscriber. Samples are forwarded raw to the runtime loop.
+
+use crate::wire::Keys;
+use crate::{AgentConfig, AgentError, Result};
+use tokio::sync::mpsc;
+use zenoh::liveliness::LivelinessToken;
+use zenoh::pubsub::{Publisher, Subscriber};
+use zenoh::qos::CongestionControl;
+use zenoh::sample::SampleKind;
+use zenoh::Session;
+
+/// What the transport hands to the loop.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Inbound {
+    /// A sample on `cbba/<mission>/state/<key_id>` (not ours).
+    State { key_id: usize, bytes: Vec<u8> },
+    /// A sample on a state key that has no agent id.
+    BadKey(String),
+    /// A liveliness token appeared (`present`) or vanished.
+    Alive { id: usize, present: bool },
+}
+
+/// The open session and its declared entities.
+pub struct Transport {
+    session: Session,
+    state_pub: Publisher<'static>,
+    plan_pub: Publisher<'static>,
+    token: Option<LivelinessToken>,
+    _state_sub: Subscriber<()>,
+    _alive_sub: Subscriber<()>,
+}
+
+fn zerr(what: &str, e: impl std::fmt::Display) -> AgentError {
+    AgentError::Zenoh(format!("{what}: {e}"))
+}
+
+/// The zenoh configuration of an agent: peer mode, multicast scouting off,
+/// explicit endpoints, fast connect retries (peers start at different times).
+pub fn zenoh_config(cfg: &AgentConfig) -> Result<zenoh::Config> {
+    let mut c = zenoh::Config::default();
+    let json = |v: &Vec<String>| serde_json::to_string(v).unwrap_or_else(|_| "[]".into());
+    for (key, value) in [
+        ("mode", "\"peer\"".to_string()),
+        ("scouting/multicast/enabled", "false".to_string()),
+        ("listen/endpoints", json(&vec![cfg.listen.clone()])),
+        ("connect/endpoints", json(&cfg.connect)),
+        (
+            "connect/retry",
+            "{period_init_ms: 100, period_max_ms: 1000, period_increase_factor: 2}".to_string(),
+        ),
+    ] {
+        c.insert_json5(key, &value)
+            .map_err(|e| zerr(&format!("config {key} = {value}"), e))?;
+    }
+    Ok(c)
+}
+
+impl Transport {
+    /// Opens the session and declares everything; inbound samples go to `tx`.
+    pub async fn open(
+        cfg: &AgentConfig,
+        keys: &Keys,
+        tx: mpsc::UnboundedSender<Inbound>,
+    ) -> Result<Transport> {
+        let me = cfg.id;
+        let session = zenoh::open(zenoh_config(cfg)?).await.map_err(|e| {
+            zerr(
+                &format!("cannot open a session listening on {}", cfg.listen),
+                e,
+            )
+        })?;
+        let state_pub = session
+            .declare_publisher(keys.state(me))
+            .congestion_control(CongestionControl::Block)
+            .await
+            .map_err(|e| zerr("declare state publisher", e))?;
+        let plan_pub = session
+            .declare_publisher(keys.plan(me))
+            .congestion_control(CongestionControl::Block)
+            .await
+            .map_err(|e| zerr("declare plan publisher", e))?;
+        let k = keys.clone();
+        let t = tx.clone();
+        let state_sub = session
+            .declare_subscriber(keys.state_all())
+            .callback(move |sample| {
+                let key = sample.key_expr().as_str();
+                match k.id_of("state", key) {
+                    Some(id) if id == me => {}
+                    Some(key_id) => {
+                        let bytes = sample.payload().to_bytes().into_owned();
+                        let _ = t.send(Inbound::State { key_id, bytes });
+                    }
+                    None => {
+                        let _ = t.send(Inbound::BadKey(key.to_string()));
+                    }
+                }
+            })
+            .await
+            .map_err(|e| zerr("declare state subscriber", e))?;
+        let k = keys.clone();
+        let alive_sub = session
+            .liveliness()
+            .declare_subscriber(keys.alive_all())
+            .history(true)
+            .callback(move |sample| {
+                if let Some(id) = k.id_of("alive", sample.key_expr().as_str()) {
+                    if id != me {
+                        let present = sample.kind() == SampleKind::Put;
+                        let _ = tx.send(Inbound::Alive { id, present });
+                    }
+                }
+            })
+            .await
+            .map_err(|e| zerr("declare liveliness subscriber", e))?;
+        let token = session
+            .liveliness()
+            .declare_token(keys.alive(me))
+            .await
+            .map_err(|e| zerr("declare liveliness token", e))?;
+        Ok(Transport {
+            session,
+            state_pub,
+            plan_pub,
+            token: Some(token),
+            _state_sub: state_sub,
+            _alive_sub: alive_sub,
+        })
+    }
+
+    /// Publishes an encoded state message.
+    pub async fn publish_state(&self, bytes: Vec<u8>) -> Result<()> {
+        self.state_pub
+            .put(bytes)
+            .await
+            .map_err(|e| zerr("publish state", e))
+    }
+
+    /// Publishes the committed plan (JSON).
+    pub async fn publish_plan(&self, bytes: Vec<u8>) -> Result<()> {
+        self.plan_pub
+            .put(bytes)
+            .await
+            .map_err(|e| zerr("publish plan", e))
+    }
+
+    /// Withdraws the liveliness token, then closes the session.
+    pub async fn close(mut self) {
+        if let Some(token) = self.token.take() {
+            if let Err(e) = token.undeclare().await {
+                tracing::warn!("undeclare liveliness token: {e}");
+            }
+        }
+        if let Err(e) = self.session.close().await {
+            tracing::warn!("close zenoh session: {e}");
+        }
+    }
+}
