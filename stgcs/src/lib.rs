@@ -1,8 +1,50 @@
-//! CONTRACT SKELETON (written before the planner exists; helpers fill it in).
-//! The public names and signatures below are what `cbba` and `agent` code
-//! against. Bodies and private modules are the stgcs helpers' to write.
+//! # ST-GCS in 3D+time
+//!
+//! Points are x = (s, τ) ∈ R⁴ (position, time). The free space of a world
+//! for an agent of radius r is the world box shrunk by r, minus every static
+//! box inflated by r, minus every moving box inflated by r while it exists:
+//! O = {lo + vτ ≤ s ≤ hi + vτ, t_s ≤ τ ≤ t_e}. [`WorldGraph::build`] covers
+//! that set exactly (up to pieces thinner than 0.1 mm) by 4D H-polytopes
+//! with disjoint interiors: maximal static boxes × [0, horizon], minus each
+//! moving obstacle by facet splitting. Sets touching along a facet of
+//! positive 3D measure are joined; a contact with unit normal n (from u to v)
+//! can be crossed u → v at speed ≤ v_max only if |n_s| v_max + n_τ ≥ 0, so
+//! contacts that time cannot flow through are one-way or dropped.
+//!
+//! A leg from a [`Departure`] (s₀, τ₀) to a [`Target`] (s_f = p + v τ_f,
+//! τ_f in the window) is a shortest path in this graph with one Bezier curve
+//! per set (speed cone ‖Δs‖ ≤ v_max Δτ, Δτ ≥ λε between control points),
+//! cost w_t·T + w_d·length + w_s·smoothness, solved by the GCS relaxation
+//! and rounding in the `gcs` module.
+//!
+//! **Exact per-query pruning.** For a cost cap C, a set X survives only if
+//! some trajectory through it could cost ≤ C: with d₁ the distance from s₀
+//! to X's spatial bounding box and d₂(τ_f) from that box to the target at
+//! τ_f, we need τ_f ∈ window, τ_f ≤ τ₀ + C/w_t, d₁ + d₂ ≤ v_max(τ_f − τ₀),
+//! the time ranges consistent, and w_t(τ_f − τ₀) + w_d(d₁ + d₂) ≤ C (every
+//! cost term is non-negative and the control polygon is at least as long as
+//! the straight line). Then only sets reachable from the source and
+//! co-reachable to the target along passable edges are kept. A solution of
+//! cost c ≤ C confirms the cap (the optimum costs ≤ c, so it lies in the
+//! capped graph and the relaxation bound is global); otherwise the cap is
+//! widened to the best cost found and the leg re-solved.
 
-use std::sync::Arc;
+mod decompose;
+mod gcs;
+mod lp;
+mod planner;
+mod poly;
+mod world;
+
+pub mod verify;
+
+pub use decompose::Contact;
+pub use gcs::{
+    export_json, import_json, import_result, relaxation_size, solve as gcs_solve,
+    solve_restriction, GcsOptions, GcsProblem, GcsResult, GcsSet, GcsSource, GcsTarget, ModelSize,
+    FORMAT as GCS_FORMAT,
+};
+pub use planner::{LegSolve, Planner, PlannerSettings};
 
 /// (x, y, z, t)
 pub type Point4 = [f64; 4];
@@ -24,7 +66,20 @@ pub struct Target {
 
 impl Target {
     pub fn from_task(t: &scenario::Task) -> Target {
-        Target { position: t.position, velocity: t.velocity, window: t.window() }
+        Target {
+            position: t.position,
+            velocity: t.velocity,
+            window: t.window(),
+        }
+    }
+
+    /// Where the target is at time `t`.
+    pub fn position_at(&self, t: f64) -> [f64; 3] {
+        [
+            self.position[0] + self.velocity[0] * t,
+            self.position[1] + self.velocity[1] * t,
+            self.position[2] + self.velocity[2] * t,
+        ]
     }
 }
 
@@ -63,92 +118,111 @@ pub struct Plan {
 pub enum StgcsError {
     #[error("invalid settings: {0}")]
     Settings(String),
+    /// The scenario or radius cannot be decomposed (e.g. a non-finite radius).
+    #[error("invalid world: {0}")]
+    World(String),
 }
 pub type Result<T, E = StgcsError> = std::result::Result<T, E>;
 
 /// The decomposition of one world for one agent radius; built once, shared
 /// by every leg of every query.
-pub struct WorldGraph {/* helpers */}
+pub struct WorldGraph {
+    world: world::InflatedWorld,
+    radius: f64,
+    static_boxes: usize,
+    sets: Vec<poly::Poly4>,
+    bboxes: Vec<([f64; 4], [f64; 4])>,
+    contacts: Vec<Contact>,
+    build_ms: f64,
+}
 
 impl WorldGraph {
-    pub fn build(_scenario: &scenario::Scenario, _radius: f64) -> Result<WorldGraph> {
-        unimplemented!("contract skeleton")
-    }
-    pub fn num_sets(&self) -> usize {
-        unimplemented!("contract skeleton")
-    }
-    pub fn num_edges(&self) -> usize {
-        unimplemented!("contract skeleton")
-    }
-}
-
-/// Per-agent planner settings (defaults from the scenario's [planner]).
-#[derive(Debug, Clone, PartialEq)]
-pub struct PlannerSettings {
-    pub max_speed: f64,
-    pub order: u32,
-    pub min_dt: f64,
-    pub weights: scenario::Weights,
-    pub rounding_paths: u32,
-    pub rounding_trials: u32,
-    pub seed: u64,
-}
-
-impl PlannerSettings {
-    pub fn from_scenario(_s: &scenario::Scenario, _agent: usize) -> PlannerSettings {
-        unimplemented!("contract skeleton")
-    }
-    pub fn validate(&self) -> Result<()> {
-        unimplemented!("contract skeleton")
-    }
-}
-
-/// Planner for one agent over a shared [`WorldGraph`].
-pub struct Planner {/* helpers */}
-
-impl Planner {
-    pub fn new(_graph: Arc<WorldGraph>, _settings: PlannerSettings) -> Result<Planner> {
-        unimplemented!("contract skeleton")
-    }
-    /// Plans one leg. Deterministic: same inputs, same bits.
-    pub fn plan(&self, _from: &Departure, _to: &Target) -> Plan {
-        unimplemented!("contract skeleton")
-    }
-}
-
-/// Independent check of a trajectory (own code path, parry3d shapes).
-pub mod verify {
-    use super::*;
-
-    /// What the verifier found; `violations` says where, in words.
-    #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-    pub struct VerifyReport {
-        pub collision_free: bool,
-        pub speed_ok: bool,
-        pub in_bounds: bool,
-        pub horizon_ok: bool,
-        pub rendezvous_ok: bool,
-        /// Smallest distance to any (uninflated) obstacle over the samples (m).
-        pub min_clearance_m: f64,
-        pub max_speed_seen: f64,
-        pub violations: Vec<String>,
-    }
-
-    impl VerifyReport {
-        pub fn ok(&self) -> bool {
-            self.collision_free && self.speed_ok && self.in_bounds && self.horizon_ok && self.rendezvous_ok
+    pub fn build(scenario: &scenario::Scenario, radius: f64) -> Result<WorldGraph> {
+        if !radius.is_finite() || radius < 0.0 {
+            return Err(StgcsError::World(format!(
+                "radius must be finite and >= 0, got {radius}"
+            )));
         }
+        let t = std::time::Instant::now();
+        let world = world::InflatedWorld::new(scenario, radius);
+        if (0..3).any(|k| world.lo[k] >= world.hi[k]) {
+            return Err(StgcsError::World(format!(
+                "the world box {:?}..{:?} shrunk by radius {radius} is empty",
+                scenario.world.min, scenario.world.max
+            )));
+        }
+        let d = decompose::decompose(&world);
+        Ok(WorldGraph {
+            world,
+            radius,
+            static_boxes: d.static_boxes.len(),
+            sets: d.sets,
+            bboxes: d.bboxes,
+            contacts: d.contacts,
+            build_ms: t.elapsed().as_secs_f64() * 1e3,
+        })
     }
 
-    /// `curves`: the agent's whole committed trajectory (consecutive Bezier
-    /// curves of (x, y, z, t) control points); `visits`: each task to be met
-    /// and the claimed time.
-    pub fn verify_trajectory(
-        _scenario: &scenario::Scenario,
-        _agent: usize,
-        _curves: &[Vec<Point4>],
-        _visits: &[(Target, f64)],
-    ) -> VerifyReport {
-        unimplemented!("contract skeleton")
+    pub fn num_sets(&self) -> usize {
+        self.sets.len()
+    }
+
+    /// Directed edges at unbounded speed: two per contact, except contacts
+    /// that only a forward-in-time crossing can use (pure time facets).
+    pub fn num_edges(&self) -> usize {
+        self.num_edges_at(f64::INFINITY)
+    }
+
+    /// Directed edges passable at speed `max_speed`.
+    pub fn num_edges_at(&self, max_speed: f64) -> usize {
+        let v = if max_speed.is_finite() {
+            max_speed
+        } else {
+            1e12
+        };
+        self.contacts
+            .iter()
+            .map(|c| c.passable(v, true) as usize + c.passable(v, false) as usize)
+            .sum()
+    }
+
+    /// Undirected facet contacts.
+    pub fn contacts(&self) -> &[Contact] {
+        &self.contacts
+    }
+
+    /// Set `i` as (A rows, b): {x : A x ≤ b}.
+    pub fn set(&self, i: usize) -> (&[[f64; 4]], &[f64]) {
+        (&self.sets[i].a, &self.sets[i].b)
+    }
+
+    /// Axis-aligned 4D bounding box (lo, hi) of set `i`.
+    pub fn set_bbox(&self, i: usize) -> ([f64; 4], [f64; 4]) {
+        self.bboxes[i]
+    }
+
+    /// The sets containing `x` (within `tol`).
+    pub fn sets_containing(&self, x: &Point4, tol: f64) -> Vec<usize> {
+        (0..self.sets.len())
+            .filter(|&i| decompose::inside(&self.sets[i], x, tol))
+            .collect()
+    }
+
+    /// Boxes of the static cover before lifting.
+    pub fn num_static_boxes(&self) -> usize {
+        self.static_boxes
+    }
+
+    pub fn radius(&self) -> f64 {
+        self.radius
+    }
+
+    pub fn horizon(&self) -> f64 {
+        self.world.horizon
+    }
+
+    /// Wall-clock time of [`WorldGraph::build`] (ms).
+    pub fn build_ms(&self) -> f64 {
+        self.build_ms
     }
 }

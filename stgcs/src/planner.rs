@@ -1,0 +1,577 @@
+//! Per-agent planner: exact per-query pruning, the cost-cap loop, and the
+//! mapping between the world graph and the GCS problems it solves.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use crate::gcs::{self, GcsOptions, GcsProblem, GcsResult, GcsSet, GcsSource, GcsTarget};
+use crate::{Departure, Plan, PlanStatus, Result, StgcsError, Target, WorldGraph};
+
+/// Per-agent planner settings (defaults from the scenario's [planner]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannerSettings {
+    /// m/s; the agent's `max_speed`.
+    pub max_speed: f64,
+    /// Bezier degree per set (scenario default 3).
+    pub order: u32,
+    /// Minimum time between consecutive control points, λε (default 0.05 s).
+    pub min_dt: f64,
+    /// Cost weights (default time 1, distance 0.02, smooth 0.01).
+    pub weights: scenario::Weights,
+    /// Distinct paths tried by rounding (default 10).
+    pub rounding_paths: u32,
+    /// Random walks drawn by rounding (default 100).
+    pub rounding_trials: u32,
+    /// Seeds rounding: the mission seed, so every agent gets the same bits.
+    pub seed: u64,
+}
+
+impl PlannerSettings {
+    /// The agent's speed and the scenario's planner section. An out-of-range
+    /// agent id falls back to the first agent's speed (or 1 m/s); callers
+    /// check ids with `Scenario::agent` first.
+    pub fn from_scenario(s: &scenario::Scenario, agent: usize) -> PlannerSettings {
+        let max_speed = s
+            .agents
+            .get(agent)
+            .or(s.agents.first())
+            .map_or(1.0, |a| a.max_speed);
+        PlannerSettings {
+            max_speed,
+            order: s.planner.order,
+            min_dt: s.planner.min_dt,
+            weights: s.planner.weights,
+            rounding_paths: s.planner.rounding_paths,
+            rounding_trials: s.planner.rounding_trials,
+            seed: s.mission.seed,
+        }
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        let bad = |m: String| Err(StgcsError::Settings(m));
+        if !(self.max_speed.is_finite() && self.max_speed > 0.0) {
+            return bad(format!(
+                "max_speed must be finite and > 0, got {}",
+                self.max_speed
+            ));
+        }
+        if self.order == 0 {
+            return bad("order must be >= 1, got 0".into());
+        }
+        if !(self.min_dt.is_finite() && self.min_dt > 0.0) {
+            return bad(format!(
+                "min_dt must be finite and > 0, got {}",
+                self.min_dt
+            ));
+        }
+        let w = self.weights;
+        for (name, v) in [
+            ("time", w.time),
+            ("distance", w.distance),
+            ("smooth", w.smooth),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(format!("weights.{name} must be finite and >= 0, got {v}"));
+            }
+        }
+        if self.rounding_paths == 0 {
+            return bad("rounding_paths must be >= 1, got 0".into());
+        }
+        if self.rounding_trials == 0 {
+            return bad("rounding_trials must be >= 1, got 0".into());
+        }
+        Ok(())
+    }
+}
+
+/// Planner for one agent over a shared [`WorldGraph`].
+pub struct Planner {
+    graph: Arc<WorldGraph>,
+    settings: PlannerSettings,
+    /// Directed edges passable at this agent's speed, as adjacency lists.
+    out: Vec<Vec<usize>>,
+    inn: Vec<Vec<usize>>,
+    pruning: bool,
+}
+
+/// What one leg's solve produced, with the exact problem of the final
+/// (confirmed) solve for export.
+#[derive(Debug, Clone)]
+pub struct LegSolve {
+    pub plan: Plan,
+    /// The problem of the last solve (`None` when no solve was needed,
+    /// e.g. the target is unreachable in the pruned graph).
+    pub problem: Option<GcsProblem>,
+    /// `plan` expressed on `problem` (path indices into its sets).
+    pub result: Option<GcsResult>,
+    /// Cost caps tried, in order (+inf: uncapped).
+    pub caps: Vec<f64>,
+    /// Wall-clock time of the whole leg, pruning included (ms).
+    pub total_ms: f64,
+}
+
+const EPS: f64 = 1e-6;
+
+fn dist_to_box(p: &[f64; 3], lo: &[f64; 4], hi: &[f64; 4]) -> f64 {
+    let mut d2 = 0.0;
+    for k in 0..3 {
+        let e = (lo[k] - p[k]).max(p[k] - hi[k]).max(0.0);
+        d2 += e * e;
+    }
+    d2.sqrt()
+}
+
+fn norm3(a: &[f64; 3]) -> f64 {
+    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
+}
+
+/// min over [a, b] of a convex function (ternary search); (argmin, value).
+fn min_convex(a: f64, b: f64, f: &dyn Fn(f64) -> f64) -> (f64, f64) {
+    let (mut lo, mut hi) = (a, b);
+    for _ in 0..100 {
+        if hi - lo <= 1e-12 * (1.0 + hi.abs()) {
+            break;
+        }
+        let m1 = lo + (hi - lo) / 3.0;
+        let m2 = hi - (hi - lo) / 3.0;
+        if f(m1) <= f(m2) {
+            hi = m2;
+        } else {
+            lo = m1;
+        }
+    }
+    let x = 0.5 * (lo + hi);
+    let mut best = (x, f(x));
+    for y in [a, b] {
+        let v = f(y);
+        if v < best.1 {
+            best = (y, v);
+        }
+    }
+    best
+}
+
+impl Planner {
+    pub fn new(graph: Arc<WorldGraph>, settings: PlannerSettings) -> Result<Planner> {
+        settings.validate()?;
+        let n = graph.num_sets();
+        let mut out = vec![Vec::new(); n];
+        let mut inn = vec![Vec::new(); n];
+        for c in graph.contacts() {
+            if c.passable(settings.max_speed, true) {
+                out[c.u].push(c.v);
+                inn[c.v].push(c.u);
+            }
+            if c.passable(settings.max_speed, false) {
+                out[c.v].push(c.u);
+                inn[c.u].push(c.v);
+            }
+        }
+        for l in out.iter_mut().chain(inn.iter_mut()) {
+            l.sort_unstable();
+        }
+        Ok(Planner {
+            graph,
+            settings,
+            out,
+            inn,
+            pruning: true,
+        })
+    }
+
+    /// Turns the per-query pruning and the cost cap off (for tests that
+    /// check pruning does not change the optimum): the full graph is solved.
+    pub fn with_pruning(mut self, on: bool) -> Planner {
+        self.pruning = on;
+        self
+    }
+
+    pub fn settings(&self) -> &PlannerSettings {
+        &self.settings
+    }
+
+    pub fn graph(&self) -> &Arc<WorldGraph> {
+        &self.graph
+    }
+
+    /// Directed edges passable at this agent's speed.
+    pub fn num_edges(&self) -> usize {
+        self.out.iter().map(|l| l.len()).sum()
+    }
+
+    /// Plans one leg. Deterministic: same inputs, same bits.
+    pub fn plan(&self, from: &Departure, to: &Target) -> Plan {
+        self.plan_with_problem(from, to).plan
+    }
+
+    /// Plans one leg and returns the exact GCS problem of the final solve.
+    pub fn plan_with_problem(&self, from: &Departure, to: &Target) -> LegSolve {
+        let t_all = Instant::now();
+        let mut leg = LegSolve {
+            plan: infeasible_plan(),
+            problem: None,
+            result: None,
+            caps: Vec::new(),
+            total_ms: 0.0,
+        };
+        let st = &self.settings;
+        let w = st.weights;
+        let h = self.graph.horizon();
+        let s0 = from.position;
+        let t0 = from.time;
+        let finite = s0
+            .iter()
+            .chain(to.position.iter())
+            .chain(to.velocity.iter())
+            .chain(to.window.iter())
+            .all(|v| v.is_finite())
+            && t0.is_finite();
+        if !finite || t0 < 0.0 || t0 > h {
+            return leg;
+        }
+        let w0 = to.window[0].max(t0);
+        let w1 = to.window[1].min(h);
+        if w0 > w1 {
+            return leg;
+        }
+        let x0 = [s0[0], s0[1], s0[2], t0];
+        let sources: Vec<usize> = self.graph.sets_containing(&x0, 1e-7);
+        if sources.is_empty() {
+            return leg;
+        }
+        // Cheapest obstacle-free arrival: a lower bound on any leg's cost.
+        let reach = |tf: f64| {
+            let q = to.position_at(tf);
+            norm3(&[q[0] - s0[0], q[1] - s0[1], q[2] - s0[2]]) - st.max_speed * (tf - t0)
+        };
+        let free_cost = |tf: f64| {
+            let q = to.position_at(tf);
+            w.time * (tf - t0) + w.distance * norm3(&[q[0] - s0[0], q[1] - s0[1], q[2] - s0[2]])
+        };
+        let c_free = {
+            let f = |tf: f64| {
+                let r = reach(tf);
+                if r > 0.0 {
+                    1e9 + r
+                } else {
+                    free_cost(tf)
+                }
+            };
+            // reach is convex, so minimise it first to know the window is reachable.
+            let (_, r) = min_convex(w0, w1, &reach);
+            if r > EPS {
+                return leg;
+            }
+            min_convex(w0, w1, &|tf| f(tf).max(free_cost(tf))).1
+        };
+        // Cost caps: a guess above the free-space cost, doubled, then none.
+        let mut caps = Vec::new();
+        if self.pruning && w.time > 0.0 {
+            let mut c = 1.3 * c_free + 1.0 * w.time;
+            let c_max = w.time * (w1 - t0);
+            while c < c_max {
+                caps.push(c);
+                c *= 2.0;
+            }
+        }
+        caps.push(f64::INFINITY);
+
+        let mut best: Option<(f64, Vec<usize>, Vec<Vec<[f64; 4]>>)> = None;
+        let (mut relax_ms, mut round_ms, mut solve_ms) = (0.0, 0.0, 0.0);
+        let mut trouble = false;
+        let mut next_cap = 0usize;
+        let mut cap = caps[0];
+        loop {
+            leg.caps.push(cap);
+            let mut lb = f64::NEG_INFINITY;
+            match self.build_problem(&x0, &sources, to, t0, w0, w1, cap) {
+                None => {
+                    leg.problem = None;
+                    leg.result = None;
+                }
+                Some((prob, map)) => {
+                    let mut r = gcs::solve(&prob);
+                    relax_ms += r.relaxation_ms;
+                    round_ms += r.rounding_ms;
+                    solve_ms += r.solve_ms;
+                    leg.plan.num_sets = prob.sets.len();
+                    leg.plan.num_edges = prob.edges.len();
+                    match r.status {
+                        PlanStatus::Solved => {
+                            lb = r.lower_bound;
+                            let path: Vec<usize> = r.path.iter().map(|&i| map[i]).collect();
+                            if best.as_ref().is_none_or(|b| r.cost < b.0) {
+                                best = Some((r.cost, path, r.control_points.clone()));
+                            }
+                        }
+                        PlanStatus::Infeasible => {}
+                        PlanStatus::NumericalTrouble => trouble = true,
+                    }
+                    // Express the best solution so far on this problem's indices.
+                    if let Some(b) = best.as_ref() {
+                        let inv: std::collections::BTreeMap<usize, usize> =
+                            map.iter().enumerate().map(|(k, &g)| (g, k)).collect();
+                        if b.1.iter().all(|g| inv.contains_key(g)) {
+                            r.status = PlanStatus::Solved;
+                            r.cost = b.0;
+                            r.path = b.1.iter().map(|g| inv[g]).collect();
+                            r.control_points = b.2.clone();
+                        }
+                    }
+                    leg.result = Some(r);
+                    leg.problem = Some(prob);
+                }
+            }
+            if let Some(b) = best.as_ref() {
+                if b.0 <= cap * (1.0 + 1e-9) {
+                    // The optimum costs <= b.0 <= cap, so it lies in this
+                    // capped graph: its relaxation bound is global.
+                    leg.plan.lower_bound = lb;
+                    break;
+                }
+                // Widen to the best cost found: confirmed by construction.
+                cap = b.0;
+                continue;
+            }
+            next_cap += 1;
+            if next_cap >= caps.len() {
+                break;
+            }
+            cap = caps[next_cap];
+        }
+        leg.plan.relaxation_ms = relax_ms;
+        leg.plan.rounding_ms = round_ms;
+        leg.plan.solve_ms = solve_ms;
+        leg.total_ms = t_all.elapsed().as_secs_f64() * 1e3;
+        if let Some((cost, path, cps)) = best {
+            leg.plan.status = PlanStatus::Solved;
+            leg.plan.cost = cost;
+            leg.plan.arrival_time = cps.last().and_then(|c| c.last()).map_or(f64::NAN, |p| p[3]);
+            leg.plan.set_path = path;
+            leg.plan.control_points = cps;
+        } else if trouble {
+            leg.plan.status = PlanStatus::NumericalTrouble;
+        }
+        if let Some(r) = leg.result.as_mut() {
+            if leg.plan.status == PlanStatus::Solved {
+                r.lower_bound = leg.plan.lower_bound;
+            }
+            r.relaxation_ms = relax_ms;
+            r.rounding_ms = round_ms;
+            r.solve_ms = solve_ms;
+            if leg.plan.status != PlanStatus::Solved {
+                r.status = leg.plan.status;
+            }
+        }
+        leg
+    }
+
+    /// The pruned GCS problem for cost cap `cap` (+inf: only the window),
+    /// and the map from its set indices to world-graph indices. `None` when
+    /// the pruned graph has no source-to-target path.
+    #[allow(clippy::too_many_arguments)]
+    fn build_problem(
+        &self,
+        x0: &[f64; 4],
+        sources: &[usize],
+        to: &Target,
+        t0: f64,
+        w0: f64,
+        w1: f64,
+        cap: f64,
+    ) -> Option<(GcsProblem, Vec<usize>)> {
+        let st = &self.settings;
+        let w = st.weights;
+        let g = &*self.graph;
+        let n = g.num_sets();
+        let s0 = [x0[0], x0[1], x0[2]];
+        let t_end = if cap.is_finite() && w.time > 0.0 {
+            w1.min(t0 + cap / w.time)
+        } else {
+            w1
+        };
+        if t_end < w0 - EPS {
+            return None;
+        }
+        let vm = st.max_speed;
+        let mut keep = vec![true; n];
+        if self.pruning {
+            for (i, k) in keep.iter_mut().enumerate() {
+                let (lo, hi) = g.set_bbox(i);
+                let (tl, tu) = (lo[3], hi[3]);
+                if tu < t0 - EPS || tl > t_end + EPS {
+                    *k = false;
+                    continue;
+                }
+                let d1 = dist_to_box(&s0, &lo, &hi);
+                if d1 > vm * (tu.min(t_end) - t0) + EPS {
+                    *k = false;
+                    continue;
+                }
+                let a0 = w0.max(tl);
+                if a0 > t_end + EPS {
+                    *k = false;
+                    continue;
+                }
+                let te = tl.max(t0);
+                let f = |tf: f64| {
+                    let d2 = dist_to_box(&to.position_at(tf), &lo, &hi);
+                    let h1 = d2 - vm * (tf - te);
+                    let h2 = d1 + d2 - vm * (tf - t0);
+                    let gc = if cap.is_finite() {
+                        w.time * (tf - t0) + w.distance * (d1 + d2) - cap
+                    } else {
+                        f64::NEG_INFINITY
+                    };
+                    h1.max(h2).max(gc)
+                };
+                let (_, v) = min_convex(a0.min(t_end), t_end, &f);
+                if v > EPS {
+                    *k = false;
+                }
+            }
+        }
+        // Target sets: the target line (p + vτ, τ), τ ∈ [w0, t_end], meets the set.
+        let mut is_target = vec![false; n];
+        for (i, t) in is_target.iter_mut().enumerate() {
+            if !keep[i] {
+                continue;
+            }
+            let (a, b) = g.set(i);
+            let (mut lo, mut hi) = (w0, t_end);
+            for (r, &bb) in a.iter().zip(b) {
+                let coef =
+                    r[0] * to.velocity[0] + r[1] * to.velocity[1] + r[2] * to.velocity[2] + r[3];
+                let rhs =
+                    bb - (r[0] * to.position[0] + r[1] * to.position[1] + r[2] * to.position[2]);
+                if coef.abs() < 1e-12 {
+                    if rhs < -1e-9 {
+                        lo = f64::INFINITY;
+                    }
+                } else if coef > 0.0 {
+                    hi = hi.min((rhs + 1e-9) / coef);
+                } else {
+                    lo = lo.max((rhs + 1e-9) / coef);
+                }
+            }
+            *t = lo <= hi;
+        }
+        // Forward reachability from the sources, backward from the targets.
+        let mut fwd = vec![false; n];
+        let mut stack: Vec<usize> = sources.iter().copied().filter(|&s| keep[s]).collect();
+        for &s in &stack {
+            fwd[s] = true;
+        }
+        while let Some(u) = stack.pop() {
+            for &v in &self.out[u] {
+                if keep[v] && !fwd[v] {
+                    fwd[v] = true;
+                    stack.push(v);
+                }
+            }
+        }
+        let mut bwd = vec![false; n];
+        let mut stack: Vec<usize> = (0..n).filter(|&i| is_target[i] && fwd[i]).collect();
+        for &s in &stack {
+            bwd[s] = true;
+        }
+        while let Some(v) = stack.pop() {
+            for &u in &self.inn[v] {
+                if fwd[u] && !bwd[u] {
+                    bwd[u] = true;
+                    stack.push(u);
+                }
+            }
+        }
+        let map: Vec<usize> = (0..n).filter(|&i| bwd[i]).collect();
+        if map.is_empty() {
+            return None;
+        }
+        let mut local = vec![usize::MAX; n];
+        for (k, &i) in map.iter().enumerate() {
+            local[i] = k;
+        }
+        let sets: Vec<GcsSet> = map
+            .iter()
+            .map(|&i| {
+                let (a, b) = g.set(i);
+                GcsSet {
+                    a: a.to_vec(),
+                    b: b.to_vec(),
+                }
+            })
+            .collect();
+        let mut edges = Vec::new();
+        for &u in &map {
+            for &v in &self.out[u] {
+                if local[v] != usize::MAX {
+                    edges.push((local[u], local[v]));
+                }
+            }
+        }
+        edges.sort_unstable();
+        let src: Vec<usize> = sources
+            .iter()
+            .filter(|&&s| local[s] != usize::MAX)
+            .map(|&s| local[s])
+            .collect();
+        let tgt: Vec<usize> = map
+            .iter()
+            .enumerate()
+            .filter(|(_, &i)| is_target[i])
+            .map(|(k, _)| k)
+            .collect();
+        if src.is_empty() || tgt.is_empty() {
+            return None;
+        }
+        let v = to.velocity;
+        let target = GcsTarget {
+            a: vec![[0.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, -1.0]],
+            b: vec![t_end, -w0],
+            a_eq: vec![
+                [1.0, 0.0, 0.0, -v[0]],
+                [0.0, 1.0, 0.0, -v[1]],
+                [0.0, 0.0, 1.0, -v[2]],
+            ],
+            b_eq: to.position.to_vec(),
+            sets: tgt,
+        };
+        Some((
+            GcsProblem {
+                order: st.order,
+                max_speed: st.max_speed,
+                min_dt: st.min_dt,
+                weights: st.weights,
+                sets,
+                edges,
+                source: GcsSource {
+                    point: *x0,
+                    sets: src,
+                },
+                target,
+                options: GcsOptions {
+                    rounding_paths: st.rounding_paths,
+                    rounding_trials: st.rounding_trials,
+                    seed: st.seed,
+                },
+            },
+            map,
+        ))
+    }
+}
+
+fn infeasible_plan() -> Plan {
+    Plan {
+        status: PlanStatus::Infeasible,
+        cost: f64::INFINITY,
+        lower_bound: f64::INFINITY,
+        arrival_time: f64::NAN,
+        set_path: Vec::new(),
+        control_points: Vec::new(),
+        relaxation_ms: 0.0,
+        rounding_ms: 0.0,
+        solve_ms: 0.0,
+        num_sets: 0,
+        num_edges: 0,
+    }
+}
