@@ -179,7 +179,10 @@ impl AgentConfig {
         {
             zenoh::config::EndPoint::from_str(ep).map_err(|e| AgentError::Arg {
                 flag: flag.into(),
-                message: format!("`{ep}` is not a zenoh endpoint (e.g. tcp/127.0.0.1:7447): {e}"),
+                message: format!(
+                    "`{ep}` is not a zenoh endpoint (e.g. tcp/127.0.0.1:7447): {}",
+                    crate::transport::clean(e)
+                ),
             })?;
         }
         if self.split_after.is_zero() || self.timeout.is_zero() {

@@ -22,7 +22,9 @@
 //! exited); otherwise it is *dead* and its tasks are re-auctioned
 //! (`CbbaAgent::mark_dead`). A token that reappears is a restart:
 //! `mark_alive`, and the restarted process counts above what we remember
-//! (its counter floor is unix milliseconds). A peer unheard, directly or by
+//! (its counter floor is unix milliseconds). A token that vanishes while
+//! the peer was unheard (never, or for `split_after / 2`) counts as
+//! unreachable, not dead: the far side of a partition finishing. A peer unheard, directly or by
 //! gossip, for `--split-after` is *unreachable* (a partition that did not
 //! heal): treated as dead for the auction, listed in the result, status
 //! `Split`. Hearing it again undoes that.
@@ -317,12 +319,11 @@ impl State {
         };
         self.counters.messages_received += 1;
         let now = Instant::now();
-        if self.unreachable.remove(&src) {
+        // A late (delayed) message from a vanished peer revives nothing.
+        if self.liveness[src] != Liveness::Vanished
+            && (self.unreachable.remove(&src) || self.dead.remove(&src))
+        {
             info!(agent = src, "heard again: reachable");
-            self.cbba.mark_alive(src);
-        }
-        if self.dead.contains(&src) && self.liveness[src] != Liveness::Vanished {
-            self.dead.remove(&src);
             self.cbba.mark_alive(src);
         }
         for (k, g) in msg.gossip.iter().enumerate() {
@@ -360,9 +361,17 @@ impl State {
             self.finished.insert(k);
             return false;
         }
-        warn!(agent = k, "liveliness gone: dead, re-auctioning its tasks");
-        self.unreachable.remove(&k);
-        self.dead.insert(k);
+        let unheard =
+            self.view[k].counter == 0 || self.advanced[k].elapsed() >= self.cfg.split_after / 2;
+        if unheard {
+            // The other side of a partition giving up on us: it was
+            // unreachable long before its token went.
+            warn!(agent = k, "liveliness gone while unheard: unreachable");
+            self.unreachable.insert(k);
+        } else {
+            warn!(agent = k, "liveliness gone: dead, re-auctioning its tasks");
+            self.dead.insert(k);
+        }
         if self.cbba.mark_dead(k) {
             self.rebuild();
         }

@@ -33,17 +33,30 @@ pub struct Transport {
 }
 
 fn zerr(what: &str, e: impl std::fmt::Display) -> AgentError {
-    AgentError::Zenoh(format!("{what}: {e}"))
+    AgentError::Zenoh(format!("{what}: {}", clean(e)))
+}
+
+/// Zenoh errors end with the source location of their origin: not for users.
+pub(crate) fn clean(e: impl std::fmt::Display) -> String {
+    let s = e.to_string();
+    match s.find(" at /") {
+        Some(i) => s[..i].trim_end_matches('.').to_string(),
+        None => s,
+    }
 }
 
 /// The zenoh configuration of an agent: peer mode, multicast scouting off,
-/// explicit endpoints, fast connect retries (peers start at different times).
+/// explicit endpoints, no start-up wait, fast connect retries (peers start
+/// at different times).
 pub fn zenoh_config(cfg: &AgentConfig) -> Result<zenoh::Config> {
     let mut c = zenoh::Config::default();
     let json = |v: &Vec<String>| serde_json::to_string(v).unwrap_or_else(|_| "[]".into());
     for (key, value) in [
         ("mode", "\"peer\"".to_string()),
         ("scouting/multicast/enabled", "false".to_string()),
+        // Do not wait in `open` for peers that are not up yet: heartbeats
+        // cover what is published before they are.
+        ("scouting/delay", "0".to_string()),
         ("listen/endpoints", json(&vec![cfg.listen.clone()])),
         ("connect/endpoints", json(&cfg.connect)),
         (

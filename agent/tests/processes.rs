@@ -1,0 +1,332 @@
+//! Real `cbba-agent` processes on localhost (straight-line bids, so the
+//! test does not depend on the ST-GCS planner's speed).
+
+use agent::{AgentResult, AgentStatus, Keys};
+use std::net::TcpListener;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+const SCENARIO: &str = r#"
+[mission]
+name = "agent-test-NAME"
+horizon = 60.0
+seed = 3
+
+[world]
+min = [0.0, 0.0, 0.0]
+max = [100.0, 100.0, 30.0]
+
+[agent_defaults]
+max_speed = 10.0
+capacity = 2
+radius = 0.5
+
+[[agents]]
+name = "a"
+start = [5.0, 5.0, 5.0]
+
+[[agents]]
+name = "b"
+start = [95.0, 95.0, 5.0]
+
+[[tasks]]
+name = "near-a"
+position = [20.0, 10.0, 5.0]
+reward = 50.0
+
+[[tasks]]
+name = "near-b"
+position = [80.0, 90.0, 5.0]
+reward = 50.0
+
+[[tasks]]
+name = "middle"
+position = [50.0, 45.0, 5.0]
+reward = 50.0
+
+[[tasks]]
+name = "moving"
+position = [10.0, 90.0, 5.0]
+velocity = [2.0, 0.0, 0.0]
+window = [0.0, 30.0]
+reward = 50.0
+
+[planner]
+bids = "straight-line"
+
+[comms]
+heartbeat_ms = 50
+quiet_ms = 400
+"#;
+
+fn bin() -> &'static str {
+    env!("CARGO_BIN_EXE_cbba-agent")
+}
+
+fn free_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .expect("a free port")
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("agent-test-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("temp dir");
+    d
+}
+
+fn write_scenario(dir: &Path, name: &str) -> PathBuf {
+    let p = dir.join("scenario.toml");
+    std::fs::write(&p, SCENARIO.replace("NAME", name)).expect("write scenario");
+    p
+}
+
+fn spawn(config: &Path, id: usize, out: &Path, ports: &[u16], extra: &[&str]) -> Child {
+    let mut c = Command::new(bin());
+    c.arg("--config")
+        .arg(config)
+        .args(["--id", &id.to_string()])
+        .arg("--out")
+        .arg(out)
+        .args(["--listen", &format!("tcp/127.0.0.1:{}", ports[id])])
+        .args(["--timeout", "30"]);
+    for (j, p) in ports.iter().enumerate() {
+        if j != id {
+            c.args(["--connect", &format!("tcp/127.0.0.1:{p}")]);
+        }
+    }
+    c.args(extra)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn cbba-agent")
+}
+
+/// Waits for a child with a deadline (kills it past the deadline).
+fn wait(mut child: Child, limit: Duration) -> Output {
+    let t0 = Instant::now();
+    loop {
+        if let Ok(Some(_)) = child.try_wait() {
+            return child.wait_with_output().expect("output");
+        }
+        if t0.elapsed() > limit {
+            let _ = child.kill();
+            let out = child.wait_with_output().expect("output");
+            panic!(
+                "agent did not exit within {limit:?}: {}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn read_result(out: &Path, id: usize) -> AgentResult {
+    let text = std::fs::read_to_string(out.join(format!("agent-{id}.json"))).expect("result file");
+    serde_json::from_str(&text).expect("result parses")
+}
+
+/// Publishes hostile samples on both agents' state keys until `stop`.
+fn inject(ports: Vec<u16>, mission: String, stop: std::sync::Arc<std::sync::atomic::AtomicBool>) {
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(1)
+        .enable_all()
+        .build()
+        .expect("runtime");
+    rt.block_on(async move {
+        let mut cfg = zenoh::Config::default();
+        let eps: Vec<String> = ports.iter().map(|p| format!("tcp/127.0.0.1:{p}")).collect();
+        cfg.insert_json5("mode", "\"peer\"").unwrap();
+        cfg.insert_json5("scouting/multicast/enabled", "false")
+            .unwrap();
+        cfg.insert_json5("listen/endpoints", "[]").unwrap();
+        cfg.insert_json5("connect/endpoints", &serde_json::to_string(&eps).unwrap())
+            .unwrap();
+        let session = tokio::time::timeout(Duration::from_secs(10), zenoh::open(cfg))
+            .await
+            .expect("open in time")
+            .expect("open");
+        let keys = Keys::new(&mission);
+        while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+            // Garbage on agent 0's key; a valid-looking message from 1 on 0's key.
+            let _ = session.put(keys.state(0), vec![0xffu8; 37]).await;
+            let _ = session.put(keys.state(1), b"not bincode".to_vec()).await;
+            let _ = session
+                .put(format!("cbba/{}/state/x", keys.mission), vec![1u8])
+                .await;
+            tokio::time::sleep(Duration::from_millis(30)).await;
+        }
+        let _ = session.close().await;
+    });
+}
+
+#[test]
+fn two_processes_agree_and_count_hostile_messages() {
+    let dir = temp_dir("agree");
+    let config = write_scenario(&dir, "agree");
+    let out = dir.join("out");
+    let ports = [free_port(), free_port()];
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let injector = {
+        let (p, s) = (ports.to_vec(), stop.clone());
+        std::thread::spawn(move || inject(p, "agent-test-agree".into(), s))
+    };
+    let children: Vec<Child> = (0..2)
+        .map(|i| {
+            spawn(
+                &config,
+                i,
+                &out,
+                &ports,
+                &["--netem", "delay=20ms,jitter=20ms,loss=0.2,dup=0.1"],
+            )
+        })
+        .collect();
+    let outputs: Vec<Output> = children
+        .into_iter()
+        .map(|c| wait(c, Duration::from_secs(40)))
+        .collect();
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    injector.join().expect("injector");
+    for (i, o) in outputs.iter().enumerate() {
+        assert!(
+            o.status.success(),
+            "agent {i}: {:?} {}",
+            o.status,
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+    let r: Vec<AgentResult> = (0..2).map(|i| read_result(&out, i)).collect();
+    assert_eq!(r[0].status, AgentStatus::Done);
+    assert_eq!(r[1].status, AgentStatus::Done);
+    assert_eq!(r[0].digest, r[1].digest, "agents disagree");
+    // Conflict-free and consistent: every task has one winner, in its path.
+    let mut assigned = 0;
+    for (j, t) in r[0].tasks.iter().enumerate() {
+        assert_eq!(t.winner, r[1].tasks[j].winner);
+        if let Some(w) = t.winner {
+            assigned += 1;
+            assert!(
+                r[w].path.contains(&t.task),
+                "{} not in agent {w}'s path",
+                t.task
+            );
+            assert!(!r[1 - w].path.contains(&t.task));
+        }
+    }
+    assert_eq!(assigned, 4, "capacity 2 x 2 agents, 4 positive-score tasks");
+    for x in &r {
+        assert!(x.bundle.len() <= 2);
+        assert_eq!(x.arrivals.len(), x.path.len());
+        for leg in &x.legs {
+            assert_eq!(leg.arrival, leg.bid_arrival);
+        }
+        assert!(x.counters.messages_sent > 0 && x.counters.messages_received > 0);
+        assert!(
+            x.counters.netem_dropped > 0,
+            "loss 0.2 dropped nothing: {:?}",
+            x.counters
+        );
+        assert!(x.counters.netem_duplicated > 0 || x.counters.netem_delayed > 0);
+        // Garbage on its key, foreign-key samples: counted, not fatal.
+        assert!(x.counters.messages_rejected > 0, "{:?}", x.counters);
+        assert!(dir.join("out").join(format!("agent-{}.log", x.id)).exists());
+    }
+}
+
+#[test]
+fn bad_arguments_exit_2_with_one_line() {
+    let dir = temp_dir("args");
+    let config = write_scenario(&dir, "args");
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (
+            vec![
+                "--config".into(),
+                dir.join("missing.toml").display().to_string(),
+                "--id".into(),
+                "0".into(),
+            ],
+            "cannot read",
+        ),
+        (
+            vec![
+                "--config".into(),
+                config.display().to_string(),
+                "--id".into(),
+                "5".into(),
+            ],
+            "--id 5",
+        ),
+        (
+            vec![
+                "--config".into(),
+                config.display().to_string(),
+                "--id".into(),
+                "0".into(),
+                "--netem".into(),
+                "loss=3".into(),
+            ],
+            "loss=3",
+        ),
+        (
+            vec![
+                "--config".into(),
+                config.display().to_string(),
+                "--id".into(),
+                "0".into(),
+                "--listen".into(),
+                "nowhere".into(),
+            ],
+            "--listen",
+        ),
+        (
+            vec![
+                "--config".into(),
+                config.display().to_string(),
+                "--id".into(),
+                "0".into(),
+                "--timeout".into(),
+                "0".into(),
+            ],
+            "--timeout",
+        ),
+    ];
+    for (args, needle) in cases {
+        let o = Command::new(bin()).args(&args).output().expect("run");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!err.contains("panicked"));
+    }
+}
+
+#[test]
+fn alone_it_times_out_with_exit_3_and_writes_its_state() {
+    let dir = temp_dir("timeout");
+    let config = write_scenario(&dir, "timeout");
+    let out = dir.join("out");
+    let ports = [free_port(), free_port()];
+    let child = spawn(
+        &config,
+        0,
+        &out,
+        &ports,
+        &["--timeout", "1.5", "--split-after", "60"],
+    );
+    let o = wait(child, Duration::from_secs(20));
+    assert_eq!(
+        o.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--timeout"));
+    let r = read_result(&out, 0);
+    assert_eq!(r.status, AgentStatus::Timeout);
+    assert_eq!(r.counters.messages_received, 0);
+    assert!(!r.bundle.is_empty(), "it bid alone");
+}
