@@ -112,6 +112,7 @@ pub async fn run(cfg: AgentConfig, shutdown: impl Future<Output = ()>) -> Result
     let mut cbba = CbbaAgent::new(cbba::AgentConfig::from_scenario(scenario, me)?)?;
     cbba.set_counter_floor(unix_ms());
     let scorer = tokio::task::block_in_place(|| AnyScorer::from_scenario(scenario, me, None))?;
+    info!(after_s = start.elapsed().as_secs_f64(), "scorer ready");
 
     let mut st = State {
         me,
@@ -135,6 +136,11 @@ pub async fn run(cfg: AgentConfig, shutdown: impl Future<Output = ()>) -> Result
         cfg,
     };
     st.rebuild();
+    info!(
+        after_s = start.elapsed().as_secs_f64(),
+        bundle = ?st.cbba.bundle(),
+        "first bundle"
+    );
     st.fingerprint = st.fingerprint_now();
     st.last_change = Instant::now();
     st.publish(&transport).await;
@@ -147,8 +153,14 @@ pub async fn run(cfg: AgentConfig, shutdown: impl Future<Output = ()>) -> Result
     let mut done_at: Option<Instant> = None;
     tokio::pin!(shutdown);
 
+    let quiet = Duration::from_millis(st.cfg.scenario.comms.quiet_ms);
     let status = loop {
+        // Wake when the quiet period ends rather than at the next heartbeat.
+        let quiet_at = st.last_change + quiet;
+        let quiet_pending = !st.converged && quiet_at > Instant::now();
+        let reported = (st.converged, st.done);
         tokio::select! {
+            _ = tokio::time::sleep_until(quiet_at), if quiet_pending => {}
             _ = &mut shutdown => break AgentStatus::Interrupted,
             _ = tokio::time::sleep_until(deadline) => break AgentStatus::Timeout,
             Some(inbound) = in_rx.recv() => {
@@ -187,6 +199,10 @@ pub async fn run(cfg: AgentConfig, shutdown: impl Future<Output = ()>) -> Result
         }
         st.on_change_check();
         st.update_convergence();
+        if (st.converged && !reported.0) || (st.done && !reported.1) {
+            // Tell peers at once: their done check waits on our report.
+            st.publish(&transport).await;
+        }
         if st.done {
             let at = *done_at.get_or_insert_with(Instant::now);
             let all_done = st
@@ -335,7 +351,9 @@ impl State {
             self.latest[src] = Some((msg.cbba.counter, msg.digest));
         }
         if self.cbba.handle_message(&msg.cbba) {
+            let t = Instant::now();
             self.rebuild();
+            debug!(src, rebuild_s = t.elapsed().as_secs_f64(), bundle = ?self.cbba.bundle(), "consensus changed the state");
         }
         self.on_change_check()
     }
