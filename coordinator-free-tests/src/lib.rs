@@ -1,1 +1,565 @@
-//! placeholder: built in its own issue
+//! Harness for the coordinator-free tests: real `cbba-agent` processes on
+//! localhost, no coordinator, no in-process shortcut.
+//!
+//! # Model
+//!
+//! A test is a *mission*: a scenario file (a fixture under `fixtures/`), N
+//! agent processes, each `cbba-agent --config F --id i --listen
+//! tcp/127.0.0.1:pᵢ --connect tcp/127.0.0.1:pⱼ (j ≠ i) --out D`, on ports pᵢ
+//! that were free when the test started, writing `D/agent-i.json`
+//! ([`agent::AgentResult`]). The distributed outcome is then checked against
+//! the invariants of DESIGN.md §9: agreement (equal digests and equal task
+//! views z among the agents expected to agree), conflict-free (each task in at
+//! most one path, and in its winner's path), capacities, every task assigned,
+//! the verifier ([`stgcs::verify::verify_trajectory`]) and bid arrival =
+//! committed arrival.
+//!
+//! # Getting the binary
+//!
+//! `cbba-agent` belongs to another package, so `CARGO_BIN_EXE_*` is not
+//! available. [`agent_binary`] runs, once per test process,
+//! `$CARGO build --release -p agent --bin cbba-agent --manifest-path
+//! <workspace>/Cargo.toml` and returns `<target>/release/cbba-agent`
+//! (`CARGO_TARGET_DIR` respected). Verified: a nested build inside a running
+//! `cargo test` does not deadlock, because cargo releases the build lock
+//! before it runs test binaries. Always building (instead of trusting a
+//! binary lying in `target/`) means a test never runs a stale agent; when it
+//! is up to date the build is a ~1 s no-op. `CBBA_AGENT_BIN=/path` skips the
+//! build (for runs against an installed binary).
+//!
+//! # No hangs, no orphans
+//!
+//! Every wait in the harness has a deadline; agents also get `--timeout`.
+//! Children are killed (SIGKILL) and reaped when their [`AgentProcess`] is
+//! dropped, so a failing assertion leaves no process behind. Missions take
+//! a slot of a process-wide semaphore ([`Mission::start`]) so that at most
+//! [`parallel_missions`] run at once (`CFST_PARALLEL`, default 2): on a
+//! 2-core machine many concurrent agent processes starve each other's
+//! timers (heartbeats, quiet periods, split detection).
+
+mod check;
+mod rogue;
+
+pub use check::*;
+pub use rogue::{RogueError, RoguePublisher};
+
+use agent::AgentResult;
+use scenario::Scenario;
+use std::collections::BTreeSet;
+use std::net::TcpListener;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::{Condvar, Mutex, OnceLock};
+use std::time::{Duration, Instant};
+
+/// Errors of the harness (anything that stops a test before its checks).
+#[derive(Debug, thiserror::Error)]
+pub enum HarnessError {
+    #[error("building cbba-agent failed: {0}")]
+    Build(String),
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{}: not an AgentResult: {message}", path.display())]
+    Result { path: PathBuf, message: String },
+    #[error("scenario: {0}")]
+    Scenario(#[from] scenario::ScenarioError),
+    #[error("agent {id} did not exit within {secs:.1} s (killed)")]
+    Hang { id: usize, secs: f64 },
+    #[error("no free port: {0}")]
+    Port(std::io::Error),
+}
+
+/// `Result` with [`HarnessError`].
+pub type Result<T, E = HarnessError> = std::result::Result<T, E>;
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> HarnessError + '_ {
+    move |source| HarnessError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// The workspace root (parent of this crate).
+pub fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from(".."))
+}
+
+/// A fixture file of this crate.
+pub fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("fixtures")
+        .join(name)
+}
+
+/// A scenario of the workspace's `configs/`.
+pub fn config(name: &str) -> PathBuf {
+    workspace_root().join("configs").join(name)
+}
+
+/// The `cbba-agent` binary, built once per test process (see crate docs).
+pub fn agent_binary() -> Result<PathBuf> {
+    static BIN: OnceLock<std::result::Result<PathBuf, String>> = OnceLock::new();
+    BIN.get_or_init(build_agent)
+        .clone()
+        .map_err(HarnessError::Build)
+}
+
+fn build_agent() -> std::result::Result<PathBuf, String> {
+    if let Some(p) = std::env::var_os("CBBA_AGENT_BIN") {
+        let p = PathBuf::from(p);
+        return if p.is_file() {
+            Ok(p)
+        } else {
+            Err(format!("CBBA_AGENT_BIN={} is not a file", p.display()))
+        };
+    }
+    let root = workspace_root();
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    let t0 = Instant::now();
+    let out = Command::new(&cargo)
+        .args(["build", "--release", "-p", "agent", "--bin", "cbba-agent"])
+        .arg("--manifest-path")
+        .arg(root.join("Cargo.toml"))
+        .stdin(Stdio::null())
+        .output()
+        .map_err(|e| format!("cannot run {}: {e}", Path::new(&cargo).display()))?;
+    if !out.status.success() {
+        let err = String::from_utf8_lossy(&out.stderr);
+        let tail: Vec<&str> = err.lines().rev().take(30).collect();
+        return Err(format!(
+            "{}:\n{}",
+            out.status,
+            tail.into_iter().rev().collect::<Vec<_>>().join("\n")
+        ));
+    }
+    let target = std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .map(|t| if t.is_relative() { root.join(t) } else { t })
+        .unwrap_or_else(|| root.join("target"));
+    let bin = target.join("release").join("cbba-agent");
+    if !bin.is_file() {
+        return Err(format!("built, but {} is missing", bin.display()));
+    }
+    eprintln!(
+        "cfst: cbba-agent ready after {:.1} s: {}",
+        t0.elapsed().as_secs_f64(),
+        bin.display()
+    );
+    Ok(bin)
+}
+
+/// `n` distinct TCP ports on 127.0.0.1 that were free a moment ago, never
+/// handed out twice in this process.
+pub fn free_ports(n: usize) -> Result<Vec<u16>> {
+    static TAKEN: Mutex<BTreeSet<u16>> = Mutex::new(BTreeSet::new());
+    let mut taken = TAKEN.lock().unwrap_or_else(|e| e.into_inner());
+    let mut ports = Vec::with_capacity(n);
+    let mut held = Vec::new();
+    while ports.len() < n {
+        let l = TcpListener::bind("127.0.0.1:0").map_err(HarnessError::Port)?;
+        let p = l.local_addr().map_err(HarnessError::Port)?.port();
+        held.push(l);
+        if taken.insert(p) {
+            ports.push(p);
+        }
+    }
+    Ok(ports)
+}
+
+/// A fresh, empty folder for one test, under the target dir's `tmp/`
+/// (kept after the test for post-mortems; names are unique per process).
+pub fn temp_dir(test: &str) -> Result<PathBuf> {
+    static SEQ: Mutex<u64> = Mutex::new(0);
+    let seq = {
+        let mut s = SEQ.lock().unwrap_or_else(|e| e.into_inner());
+        *s += 1;
+        *s
+    };
+    let base = std::env::var_os("CARGO_TARGET_TMPDIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| std::env::temp_dir().join("cfst"));
+    let dir = base
+        .join("cfst")
+        .join(format!("{test}-{}-{seq}", std::process::id()));
+    if dir.exists() {
+        std::fs::remove_dir_all(&dir).map_err(io(&dir))?;
+    }
+    std::fs::create_dir_all(&dir).map_err(io(&dir))?;
+    Ok(dir)
+}
+
+/// How many missions may run at once in this process (`CFST_PARALLEL`, default 2).
+pub fn parallel_missions() -> usize {
+    std::env::var("CFST_PARALLEL")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .filter(|&n| n > 0)
+        .unwrap_or(2)
+}
+
+struct Slots {
+    used: Mutex<usize>,
+    freed: Condvar,
+}
+
+static SLOTS: Slots = Slots {
+    used: Mutex::new(0),
+    freed: Condvar::new(),
+};
+
+/// A held slot of the mission semaphore; released on drop.
+pub struct Slot(());
+
+impl Slot {
+    /// Waits for a free slot.
+    pub fn acquire() -> Slot {
+        let mut used = SLOTS.used.lock().unwrap_or_else(|e| e.into_inner());
+        while *used >= parallel_missions() {
+            used = SLOTS.freed.wait(used).unwrap_or_else(|e| e.into_inner());
+        }
+        *used += 1;
+        Slot(())
+    }
+}
+
+impl Drop for Slot {
+    fn drop(&mut self) {
+        let mut used = SLOTS.used.lock().unwrap_or_else(|e| e.into_inner());
+        *used -= 1;
+        SLOTS.freed.notify_one();
+    }
+}
+
+/// One running agent; killed and reaped on drop.
+pub struct AgentProcess {
+    pub id: usize,
+    child: Child,
+    status: Option<ExitStatus>,
+    stderr: PathBuf,
+}
+
+impl AgentProcess {
+    /// Polls for exit until `deadline`; kills the process and errs after.
+    pub fn wait_until(&mut self, deadline: Instant) -> Result<ExitStatus> {
+        if let Some(s) = self.status {
+            return Ok(s);
+        }
+        loop {
+            match self.child.try_wait() {
+                Ok(Some(s)) => {
+                    self.status = Some(s);
+                    return Ok(s);
+                }
+                Ok(None) => {}
+                Err(e) => {
+                    return Err(HarnessError::Io {
+                        path: PathBuf::from(format!("pid {}", self.child.id())),
+                        source: e,
+                    })
+                }
+            }
+            if Instant::now() >= deadline {
+                self.kill();
+                return Err(HarnessError::Hang {
+                    id: self.id,
+                    secs: 0.0,
+                });
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+
+    /// SIGKILL and reap (no-op when it already exited).
+    pub fn kill(&mut self) {
+        if self.status.is_none() {
+            let _ = self.child.kill();
+            self.status = self.child.wait().ok();
+        }
+    }
+
+    /// Whether it is still running.
+    pub fn running(&mut self) -> bool {
+        self.status.is_none() && matches!(self.child.try_wait(), Ok(None))
+    }
+
+    /// What it printed on stderr so far.
+    pub fn stderr(&self) -> String {
+        std::fs::read_to_string(&self.stderr).unwrap_or_default()
+    }
+}
+
+impl Drop for AgentProcess {
+    fn drop(&mut self) {
+        self.kill();
+    }
+}
+
+/// What one finished agent process gave.
+#[derive(Debug)]
+pub struct Exit {
+    pub id: usize,
+    /// Exit code (`None`: killed by a signal).
+    pub code: Option<i32>,
+    pub stderr: String,
+}
+
+/// Runs `cbba-agent` with `args` to completion (bounded by `limit`), for
+/// argument/config tests. Returns (exit code, stderr).
+pub fn run_agent_args(args: &[&str], limit: Duration) -> Result<(Option<i32>, String)> {
+    let bin = agent_binary()?;
+    let dir = temp_dir("args")?;
+    let err = dir.join("stderr");
+    let file = std::fs::File::create(&err).map_err(io(&err))?;
+    let child = Command::new(bin)
+        .args(args)
+        .current_dir(&dir)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(file)
+        .spawn()
+        .map_err(io(Path::new("cbba-agent")))?;
+    let mut p = AgentProcess {
+        id: usize::MAX,
+        child,
+        status: None,
+        stderr: err,
+    };
+    let status = p.wait_until(Instant::now() + limit)?;
+    Ok((status.code(), p.stderr()))
+}
+
+/// A mission: one scenario, its agents' ports, processes and output folder.
+pub struct Mission {
+    pub name: String,
+    pub config: PathBuf,
+    pub scenario: Scenario,
+    pub ports: Vec<u16>,
+    pub out: PathBuf,
+    /// Per-agent `--timeout` (s) given to every agent.
+    pub agent_timeout: f64,
+    /// Extra arguments for every agent (e.g. `--netem`, `--split-after`).
+    pub extra_args: Vec<String>,
+    /// Environment for the agents (`RUST_LOG`, default `info,zenoh=warn`).
+    pub rust_log: String,
+    procs: Vec<Option<AgentProcess>>,
+    spawns: Vec<usize>,
+    started: Instant,
+    _slot: Slot,
+}
+
+impl Mission {
+    /// Loads `config`, picks free ports and an output folder; spawns nothing.
+    /// Waits for a slot of the mission semaphore first.
+    pub fn start(name: &str, config: &Path) -> Result<Mission> {
+        let bin = agent_binary()?; // build before taking a slot
+        let _ = bin;
+        let slot = Slot::acquire();
+        let scenario = Scenario::load(config)?;
+        let n = scenario.agents.len();
+        Ok(Mission {
+            name: name.to_string(),
+            config: config.to_path_buf(),
+            ports: free_ports(n)?,
+            out: temp_dir(name)?,
+            agent_timeout: 60.0,
+            extra_args: Vec::new(),
+            rust_log: "info,zenoh=warn".into(),
+            procs: (0..n).map(|_| None).collect(),
+            spawns: vec![0; n],
+            started: Instant::now(),
+            scenario,
+            _slot: slot,
+        })
+    }
+
+    /// Number of agents in the scenario.
+    pub fn n(&self) -> usize {
+        self.scenario.agents.len()
+    }
+
+    /// `tcp/127.0.0.1:<port of agent i>`.
+    pub fn endpoint(&self, i: usize) -> String {
+        format!("tcp/127.0.0.1:{}", self.ports[i])
+    }
+
+    /// Spawns agent `id` (connecting to every other agent's port; the
+    /// topology is enforced by the agents on receive, as in the design).
+    pub fn spawn(&mut self, id: usize) -> Result<()> {
+        let extra = self.extra_args.clone();
+        self.spawn_with(id, &extra)
+    }
+
+    /// Spawns agent `id` with `extra` instead of [`Mission::extra_args`].
+    pub fn spawn_with(&mut self, id: usize, extra: &[String]) -> Result<()> {
+        let bin = agent_binary()?;
+        self.spawns[id] += 1;
+        let err = self
+            .out
+            .join(format!("agent-{id}.stderr.{}", self.spawns[id]));
+        let file = std::fs::File::create(&err).map_err(io(&err))?;
+        let mut cmd = Command::new(bin);
+        cmd.arg("--config")
+            .arg(&self.config)
+            .arg("--id")
+            .arg(id.to_string())
+            .arg("--out")
+            .arg(&self.out)
+            .arg("--listen")
+            .arg(self.endpoint(id))
+            .arg("--timeout")
+            .arg(format!("{}", self.agent_timeout));
+        for j in (0..self.n()).filter(|&j| j != id) {
+            cmd.arg("--connect").arg(self.endpoint(j));
+        }
+        cmd.args(extra)
+            .env("RUST_LOG", &self.rust_log)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(file);
+        // A previous result of this id (before a restart) must not be read as the new one.
+        let res = self.out.join(format!("agent-{id}.json"));
+        if self.spawns[id] > 1 && res.exists() {
+            let old = self
+                .out
+                .join(format!("agent-{id}.json.{}", self.spawns[id] - 1));
+            std::fs::rename(&res, &old).map_err(io(&res))?;
+        }
+        let child = cmd.spawn().map_err(io(Path::new("cbba-agent")))?;
+        self.procs[id] = Some(AgentProcess {
+            id,
+            child,
+            status: None,
+            stderr: err,
+        });
+        Ok(())
+    }
+
+    /// Spawns every agent.
+    pub fn spawn_all(&mut self) -> Result<()> {
+        for id in 0..self.n() {
+            self.spawn(id)?;
+        }
+        Ok(())
+    }
+
+    /// SIGKILLs agent `id`.
+    pub fn kill(&mut self, id: usize) {
+        if let Some(p) = self.procs[id].as_mut() {
+            p.kill();
+        }
+    }
+
+    /// Whether agent `id` is running.
+    pub fn running(&mut self, id: usize) -> bool {
+        self.procs[id].as_mut().is_some_and(|p| p.running())
+    }
+
+    /// Waits for the listed agents to exit, at most `limit` in total;
+    /// kills every one still running after that and errs.
+    pub fn wait(&mut self, ids: &[usize], limit: Duration) -> Result<Vec<Exit>> {
+        let deadline = Instant::now() + limit;
+        let mut exits = Vec::new();
+        for &id in ids {
+            let p = match self.procs[id].as_mut() {
+                Some(p) => p,
+                None => continue,
+            };
+            match p.wait_until(deadline) {
+                Ok(s) => exits.push(Exit {
+                    id,
+                    code: s.code(),
+                    stderr: p.stderr(),
+                }),
+                Err(HarnessError::Hang { id, .. }) => {
+                    for q in self.procs.iter_mut().flatten() {
+                        q.kill();
+                    }
+                    return Err(HarnessError::Hang {
+                        id,
+                        secs: limit.as_secs_f64(),
+                    });
+                }
+                Err(e) => return Err(e),
+            }
+        }
+        Ok(exits)
+    }
+
+    /// Waits for every spawned agent (see [`Mission::wait`]).
+    pub fn wait_all(&mut self, limit: Duration) -> Result<Vec<Exit>> {
+        let ids: Vec<usize> = (0..self.n()).filter(|&i| self.procs[i].is_some()).collect();
+        self.wait(&ids, limit)
+    }
+
+    /// Waits until agent `id`'s log file mentions `needle` (or `limit`).
+    pub fn wait_for_log(&self, id: usize, needle: &str, limit: Duration) -> bool {
+        let log = self.out.join(format!("agent-{id}.log"));
+        let deadline = Instant::now() + limit;
+        while Instant::now() < deadline {
+            if std::fs::read_to_string(&log).is_ok_and(|s| s.contains(needle)) {
+                return true;
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        false
+    }
+
+    /// The result file of agent `id`.
+    pub fn result(&self, id: usize) -> Result<AgentResult> {
+        read_result(&self.out.join(format!("agent-{id}.json")))
+    }
+
+    /// The result files of `ids`.
+    pub fn results(&self, ids: &[usize]) -> Result<Vec<AgentResult>> {
+        ids.iter().map(|&i| self.result(i)).collect()
+    }
+
+    /// Seconds since [`Mission::start`].
+    pub fn elapsed_s(&self) -> f64 {
+        self.started.elapsed().as_secs_f64()
+    }
+
+    /// Runs every agent to completion within `limit`; asserts exit code 0
+    /// for all and returns their results (sorted by id).
+    pub fn run_to_end(&mut self, limit: Duration) -> Result<Vec<AgentResult>> {
+        self.spawn_all()?;
+        let exits = self.wait_all(limit)?;
+        for e in &exits {
+            assert_eq!(
+                e.code,
+                Some(0),
+                "{}: agent {} exited with {:?}:\n{}\n(logs in {})",
+                self.name,
+                e.id,
+                e.code,
+                e.stderr,
+                self.out.display()
+            );
+        }
+        let ids: Vec<usize> = (0..self.n()).collect();
+        let r = self.results(&ids)?;
+        eprintln!(
+            "cfst: {}: {} agents done in {:.1} s",
+            self.name,
+            self.n(),
+            self.elapsed_s()
+        );
+        Ok(r)
+    }
+}
+
+/// Reads and parses one `agent-<id>.json`.
+pub fn read_result(path: &Path) -> Result<AgentResult> {
+    let text = std::fs::read_to_string(path).map_err(io(path))?;
+    serde_json::from_str(&text).map_err(|e| HarnessError::Result {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })
+}

@@ -1,0 +1,86 @@
+//! A rogue zenoh peer: a separate session (not an agent) that publishes
+//! arbitrary bytes on the agents' key expressions. Every call is bounded by
+//! a timeout so a misbehaving network cannot hang a test.
+
+use std::future::IntoFuture;
+use std::time::Duration;
+use tokio::runtime::Runtime;
+
+/// Errors of the rogue publisher.
+#[derive(Debug, thiserror::Error)]
+pub enum RogueError {
+    #[error("tokio: {0}")]
+    Runtime(std::io::Error),
+    #[error("zenoh: {0}")]
+    Zenoh(String),
+    #[error("{0} timed out")]
+    Timeout(&'static str),
+}
+
+/// An open peer session connected to the given endpoints.
+pub struct RoguePublisher {
+    rt: Runtime,
+    session: Option<zenoh::Session>,
+}
+
+const LIMIT: Duration = Duration::from_secs(10);
+
+impl RoguePublisher {
+    /// Opens a peer session (multicast scouting off, no listener) that
+    /// connects to `endpoints`.
+    pub fn connect(endpoints: &[String]) -> Result<RoguePublisher, RogueError> {
+        let rt = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(2)
+            .enable_all()
+            .build()
+            .map_err(RogueError::Runtime)?;
+        let mut c = zenoh::Config::default();
+        let eps = serde_json::to_string(endpoints).unwrap_or_else(|_| "[]".into());
+        for (k, v) in [
+            ("mode", "\"peer\"".to_string()),
+            ("scouting/multicast/enabled", "false".to_string()),
+            ("listen/endpoints", "[]".to_string()),
+            ("connect/endpoints", eps),
+            (
+                "connect/retry",
+                "{period_init_ms: 100, period_max_ms: 500, period_increase_factor: 2}".to_string(),
+            ),
+        ] {
+            c.insert_json5(k, &v)
+                .map_err(|e| RogueError::Zenoh(format!("{k} = {v}: {e}")))?;
+        }
+        let session = rt.block_on(async {
+            tokio::time::timeout(LIMIT, zenoh::open(c))
+                .await
+                .map_err(|_| RogueError::Timeout("open"))?
+                .map_err(|e| RogueError::Zenoh(e.to_string()))
+        })?;
+        Ok(RoguePublisher {
+            rt,
+            session: Some(session),
+        })
+    }
+
+    /// Publishes `bytes` on `key`.
+    pub fn put(&self, key: &str, bytes: Vec<u8>) -> Result<(), RogueError> {
+        let Some(s) = self.session.as_ref() else {
+            return Err(RogueError::Zenoh("closed".into()));
+        };
+        self.rt.block_on(async {
+            tokio::time::timeout(LIMIT, s.put(key, bytes).into_future())
+                .await
+                .map_err(|_| RogueError::Timeout("put"))?
+                .map_err(|e| RogueError::Zenoh(e.to_string()))
+        })
+    }
+}
+
+impl Drop for RoguePublisher {
+    fn drop(&mut self) {
+        if let Some(s) = self.session.take() {
+            let _ = self
+                .rt
+                .block_on(async { tokio::time::timeout(LIMIT, s.close().into_future()).await });
+        }
+    }
+}

@@ -1,0 +1,39 @@
+//! Shared by the mission tests.
+
+use agent::AgentResult;
+pub use coordinator_free_tests::*;
+use std::path::Path;
+use std::time::Duration;
+
+/// Hard limit for one mission's processes (they also get `--timeout`).
+pub const LIMIT: Duration = Duration::from_secs(90);
+
+/// Runs a whole mission from `config` (every agent at once) and returns it
+/// with the results; any agent exiting non-zero fails the test.
+pub fn run(
+    name: &str,
+    config: &Path,
+    extra: &[&str],
+) -> anyhow::Result<(Mission, Vec<AgentResult>)> {
+    let mut m = Mission::start(name, config)?;
+    m.extra_args = extra.iter().map(|s| s.to_string()).collect();
+    let r = m.run_to_end(LIMIT)?;
+    Ok((m, r))
+}
+
+/// One line per agent for the test log.
+pub fn describe(m: &Mission, results: &[AgentResult]) {
+    for r in results {
+        eprintln!(
+            "cfst: {} agent {} {:?} path {:?} arrivals {:?} converged {:.2}s wall {:.2}s {:?}",
+            m.name,
+            r.id,
+            r.status,
+            r.path,
+            r.arrivals,
+            r.converged_after_s,
+            r.wall_time_s,
+            r.counters
+        );
+    }
+}
