@@ -23,6 +23,7 @@ pub enum AgentStatus {
 /// start) to `task`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LegResult {
+    /// Name of the task this leg ends at.
     pub task: String,
     /// Departure time of the leg (s).
     pub depart: f64,
@@ -33,6 +34,7 @@ pub struct LegResult {
     pub bid_arrival: f64,
     /// Planner cost of the leg.
     pub cost: f64,
+    /// The relaxation's lower bound on `cost` (= `cost` for straight-line bids).
     pub lower_bound: f64,
     /// Bezier curves of (x, y, z, t) control points.
     pub control_points: Vec<Vec<[f64; 4]>>,
@@ -41,6 +43,7 @@ pub struct LegResult {
 /// The agent's view of one task at the end.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TaskView {
+    /// Task name.
     pub task: String,
     /// Winning agent id as this agent knows it.
     pub winner: Option<usize>,
@@ -51,26 +54,38 @@ pub struct TaskView {
 /// Message and fault counters.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Counters {
+    /// State messages published.
     pub messages_sent: u64,
+    /// Valid state messages processed (after netem).
     pub messages_received: u64,
     /// Undecodable, foreign-mission, impostor or invalid messages dropped.
     pub messages_rejected: u64,
     /// Messages from agents that are not neighbours under the topology.
     pub messages_ignored: u64,
+    /// Messages netem dropped (partition, loss, burst loss).
     pub netem_dropped: u64,
+    /// Messages netem held back by a non-zero delay.
     pub netem_delayed: u64,
+    /// Messages netem delivered twice.
     pub netem_duplicated: u64,
+    /// Legs planned (ST-GCS solves, or straight-line computations).
     pub gcs_solves: u64,
+    /// Legs answered from the scorer's cache.
     pub cache_hits: u64,
 }
 
+/// Everything one agent reports (`<out>/agent-<id>.json`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AgentResult {
+    /// Agent id (file order in the scenario).
     pub id: usize,
+    /// Agent name from the scenario.
     pub name: String,
+    /// `[mission] name`.
     pub mission: String,
     /// Hex of `Scenario::mission_hash()`, so files of other runs are caught.
     pub mission_hash: String,
+    /// How the process ended.
     pub status: AgentStatus,
     /// Selection order.
     pub bundle: Vec<String>,
@@ -80,7 +95,9 @@ pub struct AgentResult {
     pub arrivals: Vec<f64>,
     /// Arrival at the last task plus its service time; 0 with no tasks.
     pub finish_time: f64,
+    /// The committed trajectory, one entry per task of `path`.
     pub legs: Vec<LegResult>,
+    /// This agent's final view of every task (scenario order).
     pub tasks: Vec<TaskView>,
     /// Hex digest of (y, z) at the end: equal digests mean agreement.
     pub digest: String,
@@ -88,6 +105,7 @@ pub struct AgentResult {
     pub dead: Vec<usize>,
     /// Live peers never heard (or no longer heard) when it stopped.
     pub unreachable: Vec<usize>,
+    /// Message, fault and planning counters.
     pub counters: Counters,
     /// Seconds from process start to the last change of its state.
     pub converged_after_s: f64,

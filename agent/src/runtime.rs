@@ -49,7 +49,8 @@ enum Liveness {
     /// No token seen yet.
     Unknown,
     Present,
-    Vanished,
+    /// The token went at this unix time (ms).
+    Vanished(u64),
 }
 
 struct State {
@@ -335,10 +336,20 @@ impl State {
         };
         self.counters.messages_received += 1;
         let now = Instant::now();
-        // A late (delayed) message from a vanished peer revives nothing.
-        if self.liveness[src] != Liveness::Vanished
-            && (self.unreachable.remove(&src) || self.dead.remove(&src))
-        {
+        if let Liveness::Vanished(at_ms) = self.liveness[src] {
+            // Counters start at the process's unix milliseconds and grow
+            // ~10/s, so a counter above the vanishing time is a new
+            // incarnation whose token came before the old one's deletion;
+            // anything else is a late message of the old one: no revival.
+            if msg.cbba.counter > at_ms {
+                info!(agent = src, "messages of a restarted peer: alive");
+                self.liveness[src] = Liveness::Present;
+                self.finished.remove(&src);
+                self.dead.remove(&src);
+                self.unreachable.remove(&src);
+                self.cbba.mark_alive(src);
+            }
+        } else if self.unreachable.remove(&src) || self.dead.remove(&src) {
             info!(agent = src, "heard again: reachable");
             self.cbba.mark_alive(src);
         }
@@ -363,7 +374,7 @@ impl State {
         if present {
             let was = self.liveness[k];
             self.liveness[k] = Liveness::Present;
-            if was == Liveness::Vanished {
+            if matches!(was, Liveness::Vanished(_)) {
                 info!(agent = k, "liveliness back: restarted peer rejoins");
                 self.dead.remove(&k);
                 self.finished.remove(&k);
@@ -372,7 +383,7 @@ impl State {
             }
             return false;
         }
-        self.liveness[k] = Liveness::Vanished;
+        self.liveness[k] = Liveness::Vanished(unix_ms());
         let g = self.view[k];
         if (g.converged || g.done) && g.digest == self.cbba.digest() {
             info!(agent = k, "liveliness gone after agreeing: finished");
