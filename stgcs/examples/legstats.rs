@@ -26,6 +26,18 @@ fn main() {
         if args.len() > 3 && t.name != args[3] {
             continue;
         }
+        let cf = p
+            .free_space_cost(&dep, &Target::from_task(t))
+            .unwrap_or(f64::NAN);
+        for f in [1.0, 1.05, 1.1, 1.2, 1.3, 1.5, 2.0] {
+            let n = p
+                .pruned_problem(&dep, &Target::from_task(t), cf * f)
+                .map_or((0, 0), |q| (q.sets.len(), q.edges.len()));
+            println!("   cap {:.2} x free {:.3}: {:?}", f, cf, n);
+        }
+        if std::env::var("NOSOLVE").is_ok() {
+            continue;
+        }
         let leg = p.plan_with_problem(&dep, &Target::from_task(t));
         let pl = &leg.plan;
         println!(
@@ -33,6 +45,12 @@ fn main() {
             t.name, pl.status, pl.cost, pl.lower_bound, pl.arrival_time, pl.num_sets, pl.num_edges, leg.caps,
             pl.relaxation_ms, pl.rounding_ms, pl.solve_ms, leg.total_ms, pl.set_path
         );
+        for a in &leg.attempts {
+            println!(
+                "   cap {:.3}: sets {} edges {} {:?} cost {:.4} lb {:.4} {:.1} ms",
+                a.cap, a.num_sets, a.num_edges, a.status, a.cost, a.lower_bound, a.solve_ms
+            );
+        }
         if pl.status == PlanStatus::Solved {
             let rep = verify::verify_trajectory(
                 &sc,

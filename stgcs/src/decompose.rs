@@ -225,16 +225,33 @@ fn subtract(c: &Poly4, rows: &[([f64; 4], f64)]) -> Option<Vec<Poly4>> {
     let mut pieces = Vec::new();
     while !remaining.is_empty() {
         // The biggest remaining piece first (fewer, larger sets).
-        let mut best: Option<(usize, f64, Poly4)> = None;
+        let mut best: Option<(usize, (u8, f64), Poly4)> = None;
         let mut dead = Vec::new();
+        // Time facets, then vertical (z) facets, are preferred: whole
+        // "before/after" and "below/above" pieces are the largest sets a
+        // flying box leaves, and they keep altitude bands in one piece.
+        let rank = |k: usize| -> u8 {
+            let a = rows[k].0;
+            if a[0] == 0.0 && a[1] == 0.0 && a[2] == 0.0 {
+                0
+            } else if a[2] != 0.0 {
+                1
+            } else {
+                2
+            }
+        };
         for (slot, &k) in remaining.iter().enumerate() {
             let (a, b) = rows[k];
             let mut piece = acc.clone();
             piece.push([-a[0], -a[1], -a[2], -a[3]], -b);
             match piece.chebyshev_radius() {
                 Some(r) if r >= THIN => {
-                    if best.as_ref().is_none_or(|(_, br, _)| r > *br) {
-                        best = Some((slot, r, piece));
+                    let key = (rank(k), -r);
+                    if best
+                        .as_ref()
+                        .is_none_or(|(_, bk, _)| key.0 < bk.0 || (key.0 == bk.0 && key.1 < bk.1))
+                    {
+                        best = Some((slot, key, piece));
                     }
                 }
                 _ => dead.push(slot),
@@ -300,8 +317,19 @@ pub(crate) fn decompose(w: &InflatedWorld) -> Decomposition {
         loose = next_loose;
     }
     let mut bboxes = Vec::with_capacity(sets.len());
-    for (s, lb) in sets.iter().zip(&loose) {
-        bboxes.push(s.bounding_box().unwrap_or(*lb));
+    for (s, lb) in sets.iter_mut().zip(&loose) {
+        let bb = s.bounding_box().unwrap_or(*lb);
+        // Every set carries its tight bounding box as axis rows: implied,
+        // but they bound every coordinate explicitly (solvers reduce them
+        // to variable bounds).
+        for k in 0..4 {
+            let mut e = [0.0; 4];
+            e[k] = 1.0;
+            s.push(e, bb.1[k]);
+            e[k] = -1.0;
+            s.push(e, -bb.0[k]);
+        }
+        bboxes.push(bb);
     }
     let contacts = find_contacts(&sets, &bboxes);
     Decomposition {

@@ -44,7 +44,7 @@ pub use gcs::{
     solve_restriction, GcsOptions, GcsProblem, GcsResult, GcsSet, GcsSource, GcsTarget, ModelSize,
     FORMAT as GCS_FORMAT,
 };
-pub use planner::{LegSolve, Planner, PlannerSettings};
+pub use planner::{CapAttempt, LegSolve, Planner, PlannerSettings};
 
 /// (x, y, z, t)
 pub type Point4 = [f64; 4];

@@ -106,11 +106,37 @@ pub struct LegSolve {
     pub result: Option<GcsResult>,
     /// Cost caps tried, in order (+inf: uncapped).
     pub caps: Vec<f64>,
+    /// One entry per cap tried.
+    pub attempts: Vec<CapAttempt>,
     /// Wall-clock time of the whole leg, pruning included (ms).
     pub total_ms: f64,
 }
 
+/// One solve of the cap loop (diagnostics for tests and benchmarks).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CapAttempt {
+    pub cap: f64,
+    pub num_sets: usize,
+    pub num_edges: usize,
+    /// `None`: pruning left no source-to-target path (no solve).
+    pub status: Option<PlanStatus>,
+    pub cost: f64,
+    pub lower_bound: f64,
+    pub solve_ms: f64,
+}
+
 const EPS: f64 = 1e-6;
+
+/// One leg's pruning inputs.
+struct Query {
+    s0: [f64; 3],
+    t0: f64,
+    w0: f64,
+    /// Latest arrival under the cap.
+    t_end: f64,
+    cap: f64,
+    to: Target,
+}
 
 fn dist_to_box(p: &[f64; 3], lo: &[f64; 4], hi: &[f64; 4]) -> f64 {
     let mut d2 = 0.0;
@@ -212,6 +238,7 @@ impl Planner {
             problem: None,
             result: None,
             caps: Vec::new(),
+            attempts: Vec::new(),
             total_ms: 0.0,
         };
         let st = &self.settings;
@@ -267,11 +294,11 @@ impl Planner {
         // Cost caps: a guess above the free-space cost, doubled, then none.
         let mut caps = Vec::new();
         if self.pruning && w.time > 0.0 {
-            let mut c = 1.3 * c_free + 1.0 * w.time;
+            let mut c = 1.05 * c_free + 0.05 * w.time;
             let c_max = w.time * (w1 - t0);
             while c < c_max {
                 caps.push(c);
-                c *= 2.0;
+                c *= 1.5;
             }
         }
         caps.push(f64::INFINITY);
@@ -288,9 +315,27 @@ impl Planner {
                 None => {
                     leg.problem = None;
                     leg.result = None;
+                    leg.attempts.push(CapAttempt {
+                        cap,
+                        num_sets: 0,
+                        num_edges: 0,
+                        status: None,
+                        cost: f64::INFINITY,
+                        lower_bound: f64::INFINITY,
+                        solve_ms: 0.0,
+                    });
                 }
                 Some((prob, map)) => {
                     let mut r = gcs::solve(&prob);
+                    leg.attempts.push(CapAttempt {
+                        cap,
+                        num_sets: prob.sets.len(),
+                        num_edges: prob.edges.len(),
+                        status: Some(r.status),
+                        cost: r.cost,
+                        lower_bound: r.lower_bound,
+                        solve_ms: r.solve_ms,
+                    });
                     relax_ms += r.relaxation_ms;
                     round_ms += r.rounding_ms;
                     solve_ms += r.solve_ms;
@@ -329,8 +374,9 @@ impl Planner {
                     leg.plan.lower_bound = lb;
                     break;
                 }
-                // Widen to the best cost found: confirmed by construction.
-                cap = b.0;
+                // Widen towards the best cost found (reached, it confirms by
+                // construction); at most 1.5x per step keeps graphs small.
+                cap = b.0.min(1.5 * cap);
                 continue;
             }
             next_cap += 1;
@@ -366,6 +412,137 @@ impl Planner {
         leg
     }
 
+    /// Whether some trajectory of cost ≤ `q.cap` could pass through set `i`
+    /// (a necessary condition, so pruning on it is exact). The set is cut
+    /// into time slabs; in each, its spatial extent is bounded from the
+    /// rows that involve one axis and time (static faces and moving-obstacle
+    /// facets), and the slab must be reachable from the departure, able to
+    /// reach the target inside its window, and cheap enough:
+    /// w_t (τ_f − τ₀) + w_d (d₁ + d₂) ≤ cap.
+    fn may_use(&self, i: usize, q: &Query) -> bool {
+        let g = &*self.graph;
+        let (lo, hi) = g.set_bbox(i);
+        let (a, b) = g.set(i);
+        self.may_use_region(lo, hi, a.iter().zip(b), q)
+    }
+
+    /// [`Self::may_use`] for the region {x in the box lo..hi, rows hold}.
+    fn may_use_region<'r>(
+        &self,
+        lo: [f64; 4],
+        hi: [f64; 4],
+        rows: impl Iterator<Item = (&'r [f64; 4], &'r f64)> + Clone,
+        q: &Query,
+    ) -> bool {
+        let vm = self.settings.max_speed;
+        let w = self.settings.weights;
+        let ta = lo[3].max(q.t0);
+        let tb = hi[3].min(q.t_end);
+        if tb < ta - EPS {
+            return false;
+        }
+        const SLABS: usize = 12;
+        let n = if tb - ta > 1e-6 { SLABS } else { 1 };
+        for j in 0..n {
+            let sa = ta + (tb - ta) * j as f64 / n as f64;
+            let sb = if j + 1 == n {
+                tb
+            } else {
+                ta + (tb - ta) * (j + 1) as f64 / n as f64
+            };
+            let (mut l, mut h) = (lo, hi);
+            let mut empty = false;
+            for (r, &bb) in rows.clone() {
+                let axes: Vec<usize> = (0..3).filter(|&k| r[k] != 0.0).collect();
+                if axes.len() != 1 {
+                    continue;
+                }
+                let k = axes[0];
+                let v1 = (bb - r[3] * sa) / r[k];
+                let v2 = (bb - r[3] * sb) / r[k];
+                if r[k] > 0.0 {
+                    h[k] = h[k].min(v1.max(v2));
+                } else {
+                    l[k] = l[k].max(v1.min(v2));
+                }
+                if l[k] > h[k] + EPS {
+                    empty = true;
+                    break;
+                }
+            }
+            if empty {
+                continue;
+            }
+            let d1 = dist_to_box(&q.s0, &l, &h);
+            if d1 > vm * (sb - q.t0) + EPS {
+                continue;
+            }
+            let a0 = q.w0.max(sa);
+            if a0 > q.t_end + EPS {
+                continue;
+            }
+            let f = |tf: f64| {
+                let d2 = dist_to_box(&q.to.position_at(tf), &l, &h);
+                let h1 = d2 - vm * (tf - sa);
+                let h2 = d1 + d2 - vm * (tf - q.t0);
+                let gc = if q.cap.is_finite() {
+                    w.time * (tf - q.t0) + w.distance * (d1 + d2) - q.cap
+                } else {
+                    f64::NEG_INFINITY
+                };
+                h1.max(h2).max(gc)
+            };
+            if min_convex(a0.min(q.t_end), q.t_end, &f).1 <= EPS {
+                return true;
+            }
+        }
+        false
+    }
+
+    /// The pruned problem of a leg under cost cap `cap` (+inf: window
+    /// only), without solving it; `None` when pruning leaves no path.
+    /// For diagnostics, benchmarks and export of a chosen cap.
+    pub fn pruned_problem(&self, from: &Departure, to: &Target, cap: f64) -> Option<GcsProblem> {
+        let t0 = from.time;
+        let w0 = to.window[0].max(t0);
+        let w1 = to.window[1].min(self.graph.horizon());
+        let x0 = [from.position[0], from.position[1], from.position[2], t0];
+        let sources = self.graph.sets_containing(&x0, 1e-7);
+        self.build_problem(&x0, &sources, to, t0, w0, w1, cap)
+            .map(|(p, _)| p)
+    }
+
+    /// Lower bound on the cost of the leg ignoring obstacles (None: the
+    /// target cannot be reached in its window even in free space).
+    pub fn free_space_cost(&self, from: &Departure, to: &Target) -> Option<f64> {
+        let st = &self.settings;
+        let (s0, t0) = (from.position, from.time);
+        let w0 = to.window[0].max(t0);
+        let w1 = to.window[1].min(self.graph.horizon());
+        if w0 > w1 {
+            return None;
+        }
+        let gap = |tf: f64| {
+            let q = to.position_at(tf);
+            norm3(&[q[0] - s0[0], q[1] - s0[1], q[2] - s0[2]])
+        };
+        let reach = |tf: f64| gap(tf) - st.max_speed * (tf - t0);
+        if min_convex(w0, w1, &reach).1 > EPS {
+            return None;
+        }
+        let w = st.weights;
+        let f = |tf: f64| {
+            let c = w.time * (tf - t0) + w.distance * gap(tf);
+            let r = reach(tf);
+            if r > EPS {
+                c + 1e6 * r
+            } else {
+                c
+            }
+        };
+        Some(min_convex(w0, w1, &f).1)
+    }
+
     /// The pruned GCS problem for cost cap `cap` (+inf: only the window),
     /// and the map from its set indices to world-graph indices. `None` when
     /// the pruned graph has no source-to-target path.
@@ -393,42 +570,18 @@ impl Planner {
         if t_end < w0 - EPS {
             return None;
         }
-        let vm = st.max_speed;
         let mut keep = vec![true; n];
         if self.pruning {
+            let q = Query {
+                s0,
+                t0,
+                w0,
+                t_end,
+                cap,
+                to: *to,
+            };
             for (i, k) in keep.iter_mut().enumerate() {
-                let (lo, hi) = g.set_bbox(i);
-                let (tl, tu) = (lo[3], hi[3]);
-                if tu < t0 - EPS || tl > t_end + EPS {
-                    *k = false;
-                    continue;
-                }
-                let d1 = dist_to_box(&s0, &lo, &hi);
-                if d1 > vm * (tu.min(t_end) - t0) + EPS {
-                    *k = false;
-                    continue;
-                }
-                let a0 = w0.max(tl);
-                if a0 > t_end + EPS {
-                    *k = false;
-                    continue;
-                }
-                let te = tl.max(t0);
-                let f = |tf: f64| {
-                    let d2 = dist_to_box(&to.position_at(tf), &lo, &hi);
-                    let h1 = d2 - vm * (tf - te);
-                    let h2 = d1 + d2 - vm * (tf - t0);
-                    let gc = if cap.is_finite() {
-                        w.time * (tf - t0) + w.distance * (d1 + d2) - cap
-                    } else {
-                        f64::NEG_INFINITY
-                    };
-                    h1.max(h2).max(gc)
-                };
-                let (_, v) = min_convex(a0.min(t_end), t_end, &f);
-                if v > EPS {
-                    *k = false;
-                }
+                *k = self.may_use(i, &q);
             }
         }
         // Target sets: the target line (p + vτ, τ), τ ∈ [w0, t_end], meets the set.
@@ -456,6 +609,41 @@ impl Planner {
             }
             *t = lo <= hi;
         }
+        // Passable edges between kept sets whose junction passes the same test.
+        let q = Query {
+            s0,
+            t0,
+            w0,
+            t_end,
+            cap,
+            to: *to,
+        };
+        let mut out: Vec<Vec<usize>> = vec![Vec::new(); n];
+        let mut inn: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for u in (0..n).filter(|&u| keep[u]) {
+            for &v in &self.out[u] {
+                if !keep[v] {
+                    continue;
+                }
+                if self.pruning {
+                    let ((lu, hu), (lv, hv)) = (g.set_bbox(u), g.set_bbox(v));
+                    let mut lo = lu;
+                    let mut hi = hu;
+                    for k in 0..4 {
+                        lo[k] = lo[k].max(lv[k]);
+                        hi[k] = hi[k].min(hv[k]);
+                    }
+                    let (au, bu) = g.set(u);
+                    let (av, bv) = g.set(v);
+                    if !self.may_use_region(lo, hi, au.iter().zip(bu).chain(av.iter().zip(bv)), &q)
+                    {
+                        continue;
+                    }
+                }
+                out[u].push(v);
+                inn[v].push(u);
+            }
+        }
         // Forward reachability from the sources, backward from the targets.
         let mut fwd = vec![false; n];
         let mut stack: Vec<usize> = sources.iter().copied().filter(|&s| keep[s]).collect();
@@ -463,8 +651,8 @@ impl Planner {
             fwd[s] = true;
         }
         while let Some(u) = stack.pop() {
-            for &v in &self.out[u] {
-                if keep[v] && !fwd[v] {
+            for &v in &out[u] {
+                if !fwd[v] {
                     fwd[v] = true;
                     stack.push(v);
                 }
@@ -476,7 +664,7 @@ impl Planner {
             bwd[s] = true;
         }
         while let Some(v) = stack.pop() {
-            for &u in &self.inn[v] {
+            for &u in &inn[v] {
                 if fwd[u] && !bwd[u] {
                     bwd[u] = true;
                     stack.push(u);
@@ -503,7 +691,7 @@ impl Planner {
             .collect();
         let mut edges = Vec::new();
         for &u in &map {
-            for &v in &self.out[u] {
+            for &v in &out[u] {
                 if local[v] != usize::MAX {
                     edges.push((local[u], local[v]));
                 }
