@@ -103,6 +103,16 @@ pub fn config(name: &str) -> PathBuf {
     workspace_root().join("configs").join(name)
 }
 
+/// The cargo target dir (`CARGO_TARGET_DIR`, relative to the workspace, or
+/// `<workspace>/target`).
+pub fn target_dir() -> PathBuf {
+    let root = workspace_root();
+    std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .map(|t| if t.is_relative() { root.join(t) } else { t })
+        .unwrap_or_else(|| root.join("target"))
+}
+
 /// The `cbba-agent` binary, built once per test process (see crate docs).
 pub fn agent_binary() -> Result<PathBuf> {
     static BIN: OnceLock<std::result::Result<PathBuf, String>> = OnceLock::new();
@@ -139,11 +149,7 @@ fn build_agent() -> std::result::Result<PathBuf, String> {
             tail.into_iter().rev().collect::<Vec<_>>().join("\n")
         ));
     }
-    let target = std::env::var_os("CARGO_TARGET_DIR")
-        .map(PathBuf::from)
-        .map(|t| if t.is_relative() { root.join(t) } else { t })
-        .unwrap_or_else(|| root.join("target"));
-    let bin = target.join("release").join("cbba-agent");
+    let bin = target_dir().join("release").join("cbba-agent");
     if !bin.is_file() {
         return Err(format!("built, but {} is missing", bin.display()));
     }
@@ -173,7 +179,7 @@ pub fn free_ports(n: usize) -> Result<Vec<u16>> {
     Ok(ports)
 }
 
-/// A fresh, empty folder for one test, under the target dir's `tmp/`
+/// A fresh, empty folder for one test, under `<target>/tmp/cfst/`
 /// (kept after the test for post-mortems; names are unique per process).
 pub fn temp_dir(test: &str) -> Result<PathBuf> {
     static SEQ: Mutex<u64> = Mutex::new(0);
@@ -182,10 +188,8 @@ pub fn temp_dir(test: &str) -> Result<PathBuf> {
         *s += 1;
         *s
     };
-    let base = std::env::var_os("CARGO_TARGET_TMPDIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| std::env::temp_dir().join("cfst"));
-    let dir = base
+    let dir = target_dir()
+        .join("tmp")
         .join("cfst")
         .join(format!("{test}-{}-{seq}", std::process::id()));
     if dir.exists() {
