@@ -1,1 +1,77 @@
-//! placeholder: built in its own issue
+//! CBBA (Consensus-Based Bundle Algorithm, Choi, Brunet & How 2009) with
+//! ST-GCS trajectory bids, as a library with no I/O and no clocks: messages
+//! in, messages out. The agent process and in-process tests drive the same
+//! code.
+//!
+//! # Model
+//!
+//! Agent i holds a bundle bᵢ (tasks in the order it selected them), a path
+//! pᵢ (the same tasks in execution order), winning bids yᵢⱼ, winners zᵢⱼ and
+//! logical timestamps sᵢₖ (the highest message counter of agent k that i
+//! knows of, heard directly or relayed; no clock sync is needed).
+//!
+//! **Path score.** S(p) = Σ_{j∈p} R_j − Σ_ℓ G(p_ℓ, p_ℓ₊₁): legs are planned
+//! one after another from the agent's start at t = 0; a leg departs where
+//! and when the previous task was met, after its service time. An
+//! infeasible leg makes S = −∞, so such an insertion never wins.
+//!
+//! **Bundle building** (the paper's Algorithm 1): for every task j not in the
+//! bundle, c_ij = max_k S(p ⊕ₖ j) − S(p) over every insertion index k (ties
+//! to the lowest k); with bid warping (default) the bid is capped at the
+//! previous bid in the bundle, c̄ = min(c, y_last); j is winnable when
+//! c̄ > y_ij, or c̄ = y_ij and i is a lower id than z_ij; the best winnable
+//! task is appended to the bundle and inserted in the path; repeat to
+//! capacity or until nothing is winnable.
+//!
+//! **Consensus**: the 17-row decision table (update / reset / leave) of Choi
+//! et al. 2009, Table 1, per task, then release: a task of the bundle
+//! outbid at position n drops with every later task, and the later ones it
+//! still held are reset.
+//!
+//! # Conventions
+//!
+//! - "No winner" is `y = 0.0` and `z = None`; a winner always has `y > 0`
+//!   (bids ≤ 0 never win). Messages must satisfy `z = None ⇔ y = 0`.
+//! - Ties between equal bids go to the lower agent id, in bidding and in
+//!   consensus alike. Ties between tasks of equal (warped) bid go to the
+//!   larger raw marginal score, then the lower task index.
+//! - Counters are `u64`, only compared, never assumed to start at 0
+//!   ([`CbbaAgent::set_counter_floor`]).
+//! - A direct message whose counter is not above the last one processed from
+//!   that sender is stale (reordered or duplicated) and ignored.
+//!
+//! # Scorers
+//!
+//! [`Scorer`] plans one leg at a time; [`StraightLineScorer`] (the
+//! "Euclidean bids" baseline: straight lines at full speed, moving tasks
+//! intercepted) and [`StgcsScorer`] (ST-GCS legs through
+//! [`stgcs::Planner`], cached by exact departure state and task).
+
+mod agent;
+mod consensus;
+mod message;
+mod mission;
+mod scorer;
+#[cfg(feature = "sim")]
+pub mod sim;
+mod stgcs_scorer;
+mod straight;
+
+pub use agent::{AgentConfig, CbbaAgent};
+pub use consensus::{decide, Action, Decision, Side};
+pub use message::{digest_of, CbbaMessage, Invalid};
+pub use mission::{mission_duration, CommittedPath};
+pub use scorer::{AnyScorer, Leg, PathEval, Scorer, ScorerStats};
+pub use stgcs_scorer::StgcsScorer;
+pub use straight::{intercept, StraightLineScorer};
+
+/// Errors of this crate: bad settings given by the caller.
+#[derive(Debug, thiserror::Error)]
+pub enum CbbaError {
+    #[error("invalid CBBA settings: {0}")]
+    Settings(String),
+    #[error("planner: {0}")]
+    Planner(#[from] stgcs::StgcsError),
+}
+
+pub type Result<T, E = CbbaError> = std::result::Result<T, E>;

@@ -1,0 +1,346 @@
+//! One agent's CBBA state machine: bundle building, consensus, release.
+
+use crate::consensus::{decide, outbids, Action, Side};
+use crate::message::{digest_of, CbbaMessage};
+use crate::mission::CommittedPath;
+use crate::scorer::Scorer;
+use crate::{CbbaError, Result};
+
+/// What an agent needs to know about the mission.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AgentConfig {
+    pub id: usize,
+    pub n_agents: usize,
+    /// Most tasks in the bundle (L_capacity).
+    pub capacity: usize,
+    /// R_j per task.
+    pub rewards: Vec<f64>,
+    /// Cap each new bid at the previous bid in the bundle. Default true.
+    pub bid_warping: bool,
+}
+
+impl AgentConfig {
+    /// Agent `id` of the scenario: its capacity, the task rewards, the
+    /// planner's `bid_warping`.
+    pub fn from_scenario(s: &scenario::Scenario, id: usize) -> Result<AgentConfig> {
+        let a = crate::scorer::agent_of(s, id)?;
+        let cfg = AgentConfig {
+            id,
+            n_agents: s.agents.len(),
+            capacity: a.capacity,
+            rewards: s.tasks.iter().map(|t| t.reward).collect(),
+            bid_warping: s.planner.bid_warping,
+        };
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        if self.id >= self.n_agents {
+            return Err(CbbaError::Settings(format!(
+                "agent id {} out of range (n_agents = {})",
+                self.id, self.n_agents
+            )));
+        }
+        if let Some((j, r)) = self
+            .rewards
+            .iter()
+            .enumerate()
+            .find(|(_, r)| !r.is_finite())
+        {
+            return Err(CbbaError::Settings(format!(
+                "reward of task {j} is {r}: must be finite"
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Agent i's CBBA state. No I/O: feed it messages, build, send its message.
+#[derive(Debug, Clone)]
+pub struct CbbaAgent {
+    cfg: AgentConfig,
+    bundle: Vec<usize>,
+    path: Vec<usize>,
+    y: Vec<f64>,
+    z: Vec<Option<usize>>,
+    s: Vec<u64>,
+    counter: u64,
+    /// Counter of the last message processed directly from each agent.
+    last_heard: Vec<Option<u64>>,
+    dead: Vec<bool>,
+}
+
+impl CbbaAgent {
+    pub fn new(cfg: AgentConfig) -> Result<CbbaAgent> {
+        cfg.validate()?;
+        let (n, m) = (cfg.n_agents, cfg.rewards.len());
+        Ok(CbbaAgent {
+            bundle: Vec::new(),
+            path: Vec::new(),
+            y: vec![0.0; m],
+            z: vec![None; m],
+            s: vec![0; n],
+            counter: 0,
+            last_heard: vec![None; n],
+            dead: vec![false; n],
+            cfg,
+        })
+    }
+
+    pub fn id(&self) -> usize {
+        self.cfg.id
+    }
+    pub fn config(&self) -> &AgentConfig {
+        &self.cfg
+    }
+    pub fn n_tasks(&self) -> usize {
+        self.y.len()
+    }
+    /// Tasks in selection order.
+    pub fn bundle(&self) -> &[usize] {
+        &self.bundle
+    }
+    /// Tasks in execution order.
+    pub fn path(&self) -> &[usize] {
+        &self.path
+    }
+    /// Winning bids (0 = no winner).
+    pub fn y(&self) -> &[f64] {
+        &self.y
+    }
+    /// Winners.
+    pub fn z(&self) -> &[Option<usize>] {
+        &self.z
+    }
+    /// Logical timestamps.
+    pub fn timestamps(&self) -> &[u64] {
+        &self.s
+    }
+    /// Counter of the last message made.
+    pub fn counter(&self) -> u64 {
+        self.counter
+    }
+    pub fn is_dead(&self, k: usize) -> bool {
+        self.dead.get(k).copied().unwrap_or(false)
+    }
+
+    /// FNV-1a digest of (y, z), see [`digest_of`].
+    pub fn digest(&self) -> u64 {
+        digest_of(&self.y, &self.z)
+    }
+
+    /// Makes the next message: increments the counter.
+    pub fn message(&mut self) -> CbbaMessage {
+        self.counter = self.counter.saturating_add(1);
+        self.s[self.cfg.id] = self.counter;
+        CbbaMessage {
+            sender: self.cfg.id,
+            counter: self.counter,
+            y: self.y.clone(),
+            z: self.z.clone(),
+            s: self.s.clone(),
+        }
+    }
+
+    /// Continue counting above `floor` (a restarted process).
+    pub fn set_counter_floor(&mut self, floor: u64) {
+        self.counter = self.counter.max(floor);
+        self.s[self.cfg.id] = self.counter;
+    }
+
+    /// Greedy bundle building (Algorithm 1) up to capacity. Returns whether
+    /// the bundle grew.
+    pub fn build_bundle(&mut self, scorer: &mut dyn Scorer) -> bool {
+        let me = self.cfg.id;
+        let mut grew = false;
+        while self.bundle.len() < self.cfg.capacity {
+            let base = scorer.evaluate(&self.path);
+            if !base.feasible {
+                // The held path can no longer be planned: add nothing to it.
+                break;
+            }
+            let base_rewards = self.rewards_of(&self.path);
+            let base_score = base_rewards - base.cost();
+            let cap = match (self.cfg.bid_warping, self.bundle.last()) {
+                (true, Some(&last)) => self.y[last],
+                _ => f64::INFINITY,
+            };
+            // (warped bid, raw bid, task, insertion index)
+            let mut best: Option<(f64, f64, usize, usize)> = None;
+            for j in 0..self.n_tasks() {
+                if self.bundle.contains(&j) {
+                    continue;
+                }
+                let (mut c, mut at) = (f64::NEG_INFINITY, 0);
+                let rewards = base_rewards + self.cfg.rewards[j];
+                for k in 0..=self.path.len() {
+                    let dep = if k == 0 {
+                        scorer.start()
+                    } else {
+                        base.legs[k - 1].next
+                    };
+                    let mut tail = Vec::with_capacity(self.path.len() - k + 1);
+                    tail.push(j);
+                    tail.extend_from_slice(&self.path[k..]);
+                    let t = scorer.evaluate_from(&dep, &tail);
+                    if !t.feasible {
+                        continue;
+                    }
+                    let cost = base.legs[..k]
+                        .iter()
+                        .chain(&t.legs)
+                        .fold(0.0, |a, l| a + l.cost);
+                    let delta = (rewards - cost) - base_score;
+                    if delta > c {
+                        (c, at) = (delta, k);
+                    }
+                }
+                if c == f64::NEG_INFINITY {
+                    continue;
+                }
+                let bid = c.min(cap);
+                let winnable = bid > 0.0
+                    && match self.z[j] {
+                        None => true,
+                        Some(w) => w != me && outbids(bid, me, self.y[j], w),
+                    };
+                let better = match best {
+                    None => true,
+                    Some((b, r, _, _)) => bid > b || (bid == b && c > r),
+                };
+                if winnable && better {
+                    best = Some((bid, c, j, at));
+                }
+            }
+            let Some((bid, _, j, at)) = best else { break };
+            self.bundle.push(j);
+            self.path.insert(at, j);
+            self.y[j] = bid;
+            self.z[j] = Some(me);
+            grew = true;
+        }
+        grew
+    }
+
+    /// Consensus with one incoming message, then release of outbid tasks.
+    /// Returns whether (y, z) or the bundle changed (then rebuild and send).
+    /// Invalid, own, stale (counter not above the last one from that
+    /// sender) and dead senders' messages are ignored (`false`).
+    pub fn handle_message(&mut self, msg: &CbbaMessage) -> bool {
+        let (me, k) = (self.cfg.id, msg.sender);
+        if msg.validate(self.cfg.n_agents, self.n_tasks()).is_err() || k == me || self.dead[k] {
+            return false;
+        }
+        if self.last_heard[k].is_some_and(|c| msg.counter <= c) {
+            return false;
+        }
+        self.last_heard[k] = Some(msg.counter);
+        let before = (self.y.clone(), self.z.clone(), self.bundle.len());
+        for j in 0..self.n_tasks() {
+            // A dead agent wins nothing, whoever relays it.
+            let (yk, zk) = match msg.z[j] {
+                Some(w) if self.dead[w] => (0.0, None),
+                w => (msg.y[j], w),
+            };
+            let d = decide(
+                me,
+                k,
+                Side {
+                    y: yk,
+                    z: zk,
+                    s: &msg.s,
+                },
+                Side {
+                    y: self.y[j],
+                    z: self.z[j],
+                    s: &self.s,
+                },
+            );
+            match d.action {
+                Action::Update => (self.y[j], self.z[j]) = (yk, zk),
+                Action::Reset => (self.y[j], self.z[j]) = (0.0, None),
+                Action::Leave => {}
+            }
+        }
+        for (m, &sm) in msg.s.iter().enumerate() {
+            if m != me {
+                self.s[m] = self.s[m].max(sm);
+            }
+        }
+        // Peers remember a later counter of ours (we restarted): go above it.
+        if msg.s[me] > self.counter {
+            self.set_counter_floor(msg.s[me]);
+        }
+        self.release();
+        (self.y.clone(), self.z.clone(), self.bundle.len()) != before
+    }
+
+    /// Drops the first bundle task this agent no longer wins and everything
+    /// after it; the later ones it still held are reset.
+    fn release(&mut self) {
+        let me = Some(self.cfg.id);
+        let Some(n) = self.bundle.iter().position(|&j| self.z[j] != me) else {
+            return;
+        };
+        for &j in &self.bundle[n + 1..] {
+            if self.z[j] == me {
+                (self.y[j], self.z[j]) = (0.0, None);
+            }
+        }
+        let dropped: Vec<usize> = self.bundle.drain(n..).collect();
+        self.path.retain(|j| !dropped.contains(j));
+    }
+
+    /// Agent `k` is gone: its tasks are released, and it wins nothing in any
+    /// later message. Returns whether (y, z) changed.
+    pub fn mark_dead(&mut self, k: usize) -> bool {
+        if k == self.cfg.id || k >= self.cfg.n_agents {
+            return false;
+        }
+        self.dead[k] = true;
+        let mut changed = false;
+        for j in 0..self.n_tasks() {
+            if self.z[j] == Some(k) {
+                (self.y[j], self.z[j]) = (0.0, None);
+                changed = true;
+            }
+        }
+        changed
+    }
+
+    /// Agent `k` is back: its messages count again.
+    pub fn mark_alive(&mut self, k: usize) {
+        if k < self.cfg.n_agents {
+            self.dead[k] = false;
+        }
+    }
+
+    /// The current path with its planned legs and arrival times.
+    pub fn committed(&self, scorer: &mut dyn Scorer) -> CommittedPath {
+        let eval = scorer.evaluate(&self.path);
+        CommittedPath {
+            agent: self.cfg.id,
+            path: self.path.clone(),
+            arrivals: eval.legs.iter().map(|l| l.arrival_time).collect(),
+            feasible: eval.feasible,
+            legs: eval.legs,
+        }
+    }
+
+    fn rewards_of(&self, path: &[usize]) -> f64 {
+        path.iter().fold(0.0, |a, &j| a + self.cfg.rewards[j])
+    }
+
+    #[cfg(test)]
+    pub(crate) fn force(&mut self, bundle: &[usize], y: &[f64], z: &[Option<usize>]) {
+        self.bundle = bundle.to_vec();
+        self.path = bundle.to_vec();
+        self.y = y.to_vec();
+        self.z = z.to_vec();
+    }
+}
+
+#[cfg(test)]
+#[path = "agent_tests.rs"]
+mod tests;
