@@ -213,7 +213,7 @@ impl<S: Scorer> SimNetwork<S> {
             let phase = self.cfg.heartbeat_ms * (i as u64 + 1) / n as u64;
             self.push(phase.max(1), Event::Heartbeat(i));
         }
-        let last_death = self.cfg.deaths.iter().map(|d| d.0).max().unwrap_or(0);
+        let mut pending_deaths = self.cfg.deaths.len();
         for (t, a) in self.cfg.deaths.clone() {
             self.push(t, Event::Death(a));
         }
@@ -224,7 +224,7 @@ impl<S: Scorer> SimNetwork<S> {
             if t > self.cfg.max_ms {
                 break SimStatus::TimedOut;
             }
-            if t >= last_death && t.saturating_sub(self.last_change) >= self.cfg.quiet_ms {
+            if pending_deaths == 0 && t.saturating_sub(self.last_change) >= self.cfg.quiet_ms {
                 break SimStatus::Quiet;
             }
             self.now = t;
@@ -248,6 +248,7 @@ impl<S: Scorer> SimNetwork<S> {
                     }
                 }
                 Event::Death(d) => {
+                    pending_deaths -= 1;
                     self.alive[d] = false;
                     self.last_change = t;
                     for i in 0..n {

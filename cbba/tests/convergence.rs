@@ -1,0 +1,298 @@
+//! Convergence and agreement on the simulated network, over many seeded
+//! random instances, topologies, delays and losses (DESIGN.md §9).
+
+use cbba::sim::{adjacency, SimConfig, SimNetwork, SimStatus};
+use cbba::{AgentConfig, CbbaAgent, Scorer, StraightLineScorer};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use scenario::{Task, Topology, Weights};
+
+struct Instance {
+    starts: Vec<[f64; 3]>,
+    speeds: Vec<f64>,
+    capacity: usize,
+    tasks: Vec<Task>,
+    weights: Weights,
+}
+
+fn instance(rng: &mut ChaCha8Rng, n: usize, m: usize, capacity: usize) -> Instance {
+    let p = |rng: &mut ChaCha8Rng| {
+        [
+            rng.gen_range(0.0..200.0),
+            rng.gen_range(0.0..200.0),
+            rng.gen_range(5.0..30.0),
+        ]
+    };
+    let tasks = (0..m)
+        .map(|j| {
+            let moving = rng.gen_bool(0.3);
+            let windowed = rng.gen_bool(0.3);
+            Task {
+                name: format!("t{j}"),
+                position: p(rng),
+                velocity: if moving {
+                    [rng.gen_range(-6.0..6.0), rng.gen_range(-6.0..6.0), 0.0]
+                } else {
+                    [0.0; 3]
+                },
+                window: Some(if windowed {
+                    let a = rng.gen_range(0.0..20.0);
+                    [a, a + rng.gen_range(5.0..40.0)]
+                } else {
+                    [0.0, 120.0]
+                }),
+                reward: rng.gen_range(20.0..100.0),
+                duration: if rng.gen_bool(0.3) {
+                    rng.gen_range(0.0..5.0)
+                } else {
+                    0.0
+                },
+            }
+        })
+        .collect();
+    Instance {
+        starts: (0..n).map(|_| p(rng)).collect(),
+        speeds: (0..n).map(|_| rng.gen_range(8.0..14.0)).collect(),
+        capacity,
+        tasks,
+        weights: Weights {
+            time: 1.0,
+            distance: rng.gen_range(0.0..0.1),
+            smooth: 0.0,
+        },
+    }
+}
+
+fn scorers(inst: &Instance) -> Vec<StraightLineScorer> {
+    (0..inst.starts.len())
+        .map(|i| {
+            StraightLineScorer::new(inst.starts[i], inst.speeds[i], inst.weights, &inst.tasks)
+                .unwrap()
+        })
+        .collect()
+}
+
+fn agents(inst: &Instance, warping: bool) -> Vec<CbbaAgent> {
+    let n = inst.starts.len();
+    (0..n)
+        .map(|id| {
+            CbbaAgent::new(AgentConfig {
+                id,
+                n_agents: n,
+                capacity: inst.capacity,
+                rewards: inst.tasks.iter().map(|t| t.reward).collect(),
+                bid_warping: warping,
+            })
+            .unwrap()
+        })
+        .collect()
+}
+
+const TOPOLOGIES: [Topology; 4] = [
+    Topology::Full,
+    Topology::Ring,
+    Topology::Line,
+    Topology::Star,
+];
+
+fn net_config(rng: &mut ChaCha8Rng, topo: &Topology, n: usize, seed: u64) -> SimConfig {
+    let mut cfg = SimConfig::new(adjacency(topo, n).unwrap(), seed);
+    cfg.delay_min_ms = rng.gen_range(0..30);
+    cfg.delay_max_ms = cfg.delay_min_ms + rng.gen_range(0..200);
+    cfg.loss = [0.0, 0.1, 0.3][rng.gen_range(0..3)];
+    cfg.quiet_ms = 2000;
+    cfg
+}
+
+/// The invariants of a finished run, on the living agents.
+fn check_invariants(net: &mut SimNetwork<StraightLineScorer>, what: &str) {
+    let n = net.agents.len();
+    let living: Vec<usize> = (0..n).filter(|&i| net.alive[i]).collect();
+    let z = net.agents[living[0]].z().to_vec();
+    for &i in &living {
+        let a = &net.agents[i];
+        assert_eq!(a.z(), &z[..], "{what}: agent {i} disagrees on z");
+        assert!(
+            a.bundle().len() <= a.config().capacity,
+            "{what}: agent {i} over capacity"
+        );
+        let mut p = a.path().to_vec();
+        let mut b = a.bundle().to_vec();
+        p.sort();
+        b.sort();
+        assert_eq!(p, b, "{what}: path and bundle hold the same tasks");
+        for &j in a.bundle() {
+            assert_eq!(
+                z[j],
+                Some(i),
+                "{what}: agent {i} holds task {j} it does not win"
+            );
+        }
+    }
+    for (j, w) in z.iter().enumerate() {
+        let holders: Vec<usize> = living
+            .iter()
+            .copied()
+            .filter(|&i| net.agents[i].bundle().contains(&j))
+            .collect();
+        match w {
+            Some(w) => assert_eq!(holders, vec![*w], "{what}: task {j} winner vs holders"),
+            None => assert!(holders.is_empty(), "{what}: task {j} held without a winner"),
+        }
+        if let Some(w) = w {
+            assert!(net.alive[*w], "{what}: dead agent {w} still wins task {j}");
+        }
+    }
+    // A fixed point: nobody can add anything.
+    for &i in &living {
+        let (a, s) = (&mut net.agents[i], &mut net.scorers[i]);
+        assert!(
+            !a.build_bundle(s),
+            "{what}: agent {i} still finds a winnable task"
+        );
+    }
+}
+
+#[test]
+fn converges_to_agreement_on_every_topology_with_delays_and_losses() {
+    let mut rng = ChaCha8Rng::seed_from_u64(2024);
+    let mut runs = 0;
+    for seed in 0..40u64 {
+        let n = rng.gen_range(2..=6);
+        let m = rng.gen_range(1..=10);
+        let capacity = rng.gen_range(1..=3);
+        let inst = instance(&mut rng, n, m, capacity);
+        for topo in &TOPOLOGIES {
+            let cfg = net_config(&mut rng, topo, n, seed);
+            let what = format!(
+                "seed {seed} {topo:?} n={n} m={m} L={capacity} loss={}",
+                cfg.loss
+            );
+            let mut net = SimNetwork::new(agents(&inst, true), scorers(&inst), cfg).unwrap();
+            let out = net.run();
+            assert_eq!(out.status, SimStatus::Quiet, "{what}: {out:?}");
+            assert!(out.agreed, "{what}: {out:?}");
+            check_invariants(&mut net, &what);
+            runs += 1;
+        }
+    }
+    assert_eq!(runs, 160);
+}
+
+/// Centralised sequential greedy with capacity 1, written independently of
+/// the crate's bundle code: repeatedly give the best remaining (agent, task)
+/// pair, ties to the lower agent then the lower task; bids ≤ 0 never win.
+fn sequential_greedy(inst: &Instance, living: &[usize]) -> Vec<Option<usize>> {
+    let mut sc = scorers(inst);
+    let m = inst.tasks.len();
+    let bid = |i: usize, j: usize, sc: &mut Vec<StraightLineScorer>| {
+        let start = sc[i].start();
+        sc[i]
+            .leg(&start, j)
+            .map(|l| inst.tasks[j].reward - l.cost)
+            .filter(|&b| b > 0.0)
+    };
+    let mut winner = vec![None; m];
+    let mut free: Vec<usize> = living.to_vec();
+    loop {
+        let mut best: Option<(f64, usize, usize)> = None;
+        for &i in &free {
+            for j in (0..m).filter(|&j| winner[j].is_none()) {
+                if let Some(b) = bid(i, j, &mut sc) {
+                    if best.is_none_or(|(bb, _, _)| b > bb) {
+                        best = Some((b, i, j));
+                    }
+                }
+            }
+        }
+        let Some((_, i, j)) = best else { break };
+        winner[j] = Some(i);
+        free.retain(|&a| a != i);
+    }
+    winner
+}
+
+#[test]
+fn capacity_one_equals_sequential_greedy_whatever_the_network() {
+    let mut rng = ChaCha8Rng::seed_from_u64(99);
+    for seed in 0..60u64 {
+        let n = rng.gen_range(2..=7);
+        let m = rng.gen_range(1..=9);
+        let inst = instance(&mut rng, n, m, 1);
+        let greedy = sequential_greedy(&inst, &(0..n).collect::<Vec<_>>());
+        for topo in &TOPOLOGIES {
+            let cfg = net_config(&mut rng, topo, n, seed);
+            let what = format!("seed {seed} {topo:?} n={n} m={m} loss={}", cfg.loss);
+            let mut net = SimNetwork::new(agents(&inst, true), scorers(&inst), cfg).unwrap();
+            let out = net.run();
+            assert_eq!(out.status, SimStatus::Quiet, "{what}");
+            check_invariants(&mut net, &what);
+            assert_eq!(net.agents[0].z(), &greedy[..], "{what}");
+        }
+    }
+}
+
+/// An agent dies after the first allocation settled: the others release
+/// its tasks and re-auction them. With capacity 1 the living keep what they
+/// won (bids do not depend on other tasks, and nobody outbid them before),
+/// and the freed tasks end up won or unwinnable (the fixed-point check).
+#[test]
+fn a_dead_agents_tasks_are_reauctioned() {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let mut reassigned = 0;
+    for seed in 0..30u64 {
+        let n = rng.gen_range(3..=6);
+        let m = rng.gen_range(1..n); // spare agents to take freed tasks
+        let inst = instance(&mut rng, n, m, 1);
+        let dead = rng.gen_range(0..n);
+        // CBBA's pre-death allocation is the greedy one (test above).
+        let before = sequential_greedy(&inst, &(0..n).collect::<Vec<_>>());
+        let mut cfg = net_config(&mut rng, &Topology::Full, n, seed);
+        cfg.deaths = vec![(5_000, dead)];
+        let what = format!("seed {seed} n={n} m={m} dead={dead}");
+        let mut net = SimNetwork::new(agents(&inst, true), scorers(&inst), cfg).unwrap();
+        let out = net.run();
+        assert_eq!(out.status, SimStatus::Quiet, "{what}");
+        assert!(out.agreed, "{what}");
+        assert!(
+            out.last_change_ms >= 5_000,
+            "{what}: the death was processed"
+        );
+        check_invariants(&mut net, &what);
+        let living = (0..n).find(|&i| i != dead).unwrap();
+        let after = net.agents[living].z().to_vec();
+        for j in 0..m {
+            match before[j] {
+                Some(w) if w == dead => {
+                    if after[j].is_some() {
+                        reassigned += 1;
+                    }
+                }
+                w => assert_eq!(after[j], w, "{what}: task {j} changed hands"),
+            }
+        }
+    }
+    assert!(
+        reassigned > 5,
+        "the test must exercise re-auctions ({reassigned})"
+    );
+}
+
+#[test]
+fn runs_repeat_bit_for_bit() {
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let inst = instance(&mut rng, 5, 8, 2);
+    let cfg = net_config(&mut rng, &Topology::Ring, 5, 3);
+    let run = || {
+        let mut net = SimNetwork::new(agents(&inst, true), scorers(&inst), cfg.clone()).unwrap();
+        let out = net.run();
+        (
+            out,
+            net.agents
+                .iter()
+                .map(|a| (a.digest(), a.path().to_vec()))
+                .collect::<Vec<_>>(),
+        )
+    };
+    assert_eq!(run(), run());
+}
