@@ -1,5 +1,267 @@
 #!/usr/bin/env bash
-# Launches one cbba-agent process per agent of a scenario and reports.
-# NOT BUILT YET: the agent loop and the report land with issues 4 and 5.
-echo "run-mission.sh: not built yet (the agent process and mission report are issues 4 and 5)" >&2
-exit 1
+# run-mission.sh: launch one cbba-agent process per agent of a scenario, show
+# their progress, inject faults, then merge, verify, print and draw the run.
+set -uo pipefail
+
+usage() {
+    cat <<'EOF'
+Usage: scripts/run-mission.sh [CONFIG] [--out DIR] [--netem SPEC] [--kill ID@SECONDS]...
+                              [--timeout S] [--no-build] [--no-pictures] [--quiet]
+                              [--agents-args ARG...]
+
+Runs a mission: one `cbba-agent` OS process per agent of CONFIG, talking over
+zenoh on 127.0.0.1, no coordinator. Then `cbba-report mission` merges their
+results into DIR/summary.json, re-verifies every trajectory, prints a table
+and writes SVG pictures into DIR.
+
+  CONFIG             scenario file [default: configs/paper-exp2.toml]
+  --out DIR          output folder [default: out/<mission>/]; agent-<id>.json,
+                     agent-<id>.log (tracing), agent-<id>.stderr, summary.json,
+                     top-view.svg, side-view-xz.svg, side-view-yz.svg,
+                     space-time-x.svg, space-time-y.svg. Old results there are
+                     removed first; a lock refuses two runs in one folder.
+  --netem SPEC       network faults for every agent (cbba-agent --netem), e.g.
+                     delay=100ms,jitter=50ms,loss=0.3,dup=0.05
+  --kill ID@SECONDS  SIGKILL agent ID that many seconds after launch if it is
+                     still running (repeatable): a crash-fault experiment. Its
+                     tasks must go to the survivors for the run to count.
+  --timeout S        agents give up after S seconds without agreement
+                     [default: 120]; the runner stops everything S+30 s in.
+  --no-build         use the binaries in the target dir as they are
+  --no-pictures      skip the SVGs
+  --quiet            no progress lines
+  --agents-args ...  everything after this goes to every cbba-agent verbatim
+
+Ports: the runner asks `cbba-report free-ports N` for N distinct free ports
+(bound to port 0 together, then released) and gives agent i
+`--listen tcp/127.0.0.1:P_i` and `--connect tcp/127.0.0.1:P_j` for every
+other j, so two runs at once do not collide (the scenario's base_port is not
+used). A port taken by another process in the instant between is reported by
+that agent as a zenoh error.
+
+Progress: every half second one line per change: each agent is `starting`
+(no log yet), `bidding` (running), `agreed` (its log says every agent
+converged on its digest), `done` (exited 0 with its result file), `exit N`
+(exited without one, or with code N), or `KILLED`.
+
+Exit status: 0 iff every agent not killed finished (status done), all
+survivors agree, the assignment is conflict-free and complete (a killed
+agent's tasks re-assigned), and the verifier passes; 1 otherwise, with the
+reason on one line; 2 for bad arguments or config; 130 if interrupted.
+
+Environment: CARGO_TARGET_DIR (where the release binaries are), CARGO.
+EOF
+}
+
+die() { echo "run-mission.sh: $*" >&2; exit 2; }
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+CONFIG=""
+OUT=""
+NETEM=""
+TIMEOUT=120
+BUILD=1
+PICTURES=1
+QUIET=0
+KILLS=()
+AGENT_ARGS=()
+
+while [ $# -gt 0 ]; do
+    case "$1" in
+        -h|--help) usage; exit 0 ;;
+        --out) [ $# -ge 2 ] || die "--out needs a folder"; OUT="$2"; shift 2 ;;
+        --out=*) OUT="${1#--out=}"; shift ;;
+        --netem) [ $# -ge 2 ] || die "--netem needs a spec"; NETEM="$2"; shift 2 ;;
+        --netem=*) NETEM="${1#--netem=}"; shift ;;
+        --kill) [ $# -ge 2 ] || die "--kill needs ID@SECONDS"; KILLS+=("$2"); shift 2 ;;
+        --kill=*) KILLS+=("${1#--kill=}"); shift ;;
+        --timeout) [ $# -ge 2 ] || die "--timeout needs seconds"; TIMEOUT="$2"; shift 2 ;;
+        --timeout=*) TIMEOUT="${1#--timeout=}"; shift ;;
+        --no-build) BUILD=0; shift ;;
+        --no-pictures) PICTURES=0; shift ;;
+        --quiet) QUIET=1; shift ;;
+        --agents-args) shift; AGENT_ARGS=("$@"); break ;;
+        -*) die "unknown option $1 (see --help)" ;;
+        *) [ -z "$CONFIG" ] || die "one CONFIG only (got $CONFIG and $1)"; CONFIG="$1"; shift ;;
+    esac
+done
+[ -n "$CONFIG" ] || CONFIG="$ROOT/configs/paper-exp2.toml"
+[ -f "$CONFIG" ] || die "$CONFIG: no such scenario file"
+[[ "$TIMEOUT" =~ ^[0-9]+([.][0-9]+)?$ ]] && awk -v t="$TIMEOUT" 'BEGIN{exit !(t>0)}' \
+    || die "--timeout $TIMEOUT: not a positive number of seconds"
+
+TARGET="${CARGO_TARGET_DIR:-$ROOT/target}"
+[[ "$TARGET" = /* ]] || TARGET="$ROOT/$TARGET"
+BIN="$TARGET/release"
+if [ "$BUILD" = 1 ]; then
+    # Cargo does nothing when the binaries are up to date.
+    if ! (cd "$ROOT" && "${CARGO:-cargo}" build --release --quiet -p agent -p report); then
+        echo "run-mission.sh: cargo build --release failed" >&2
+        exit 1
+    fi
+fi
+AGENT="$BIN/cbba-agent"
+REPORT="$BIN/cbba-report"
+[ -x "$AGENT" ] || die "$AGENT: not built (run without --no-build)"
+[ -x "$REPORT" ] || die "$REPORT: not built (run without --no-build)"
+
+# Validate the scenario once, here (one clear line and exit 2 if bad).
+INFO="$("$REPORT" info --config "$CONFIG")" || exit 2
+MISSION="$(sed -n 's/^mission=//p' <<<"$INFO")"
+N="$(sed -n 's/^agents=//p' <<<"$INFO")"
+[ -n "$OUT" ] || OUT="out/$MISSION"
+mkdir -p "$OUT" || die "$OUT: cannot create the output folder"
+
+# Kill schedule: KILL_AT[id] = seconds.
+declare -A KILL_AT=()
+for k in "${KILLS[@]+"${KILLS[@]}"}"; do
+    [[ "$k" =~ ^([0-9]+)@([0-9]+([.][0-9]+)?)$ ]] || die "--kill $k: expected ID@SECONDS, e.g. 1@3.5"
+    id="${BASH_REMATCH[1]}"; at="${BASH_REMATCH[2]}"
+    [ "$id" -lt "$N" ] || die "--kill $k: the scenario has $N agents (ids 0..$((N - 1)))"
+    KILL_AT[$id]="$at"
+done
+
+# One run per folder at a time.
+exec 9>"$OUT/.run.lock"
+if command -v flock >/dev/null 2>&1; then
+    flock -n 9 || die "$OUT: another run is using this folder (pick another --out)"
+fi
+rm -f "$OUT"/agent-*.json "$OUT"/.agent-*.json.tmp "$OUT"/agent-*.log "$OUT"/agent-*.stderr \
+      "$OUT"/agent-*.stdout "$OUT"/summary.json "$OUT"/*.svg
+
+mapfile -t PORTS < <("$REPORT" free-ports "$N") || true
+[ "${#PORTS[@]}" -eq "$N" ] || die "could not find $N free ports on 127.0.0.1"
+
+PIDS=()
+STATE=()
+CODE=()
+KILLED=()
+cleanup() {
+    for p in "${PIDS[@]+"${PIDS[@]}"}"; do kill -TERM "$p" 2>/dev/null; done
+    sleep 1
+    for p in "${PIDS[@]+"${PIDS[@]}"}"; do kill -KILL "$p" 2>/dev/null; done
+}
+trap 'echo; echo "run-mission.sh: interrupted, stopping the agents" >&2; cleanup; exit 130' INT TERM
+
+now() { date +%s.%N; }
+START="$(now)"
+elapsed() { awk -v a="$START" -v b="$(now)" 'BEGIN{printf "%.1f", b - a}'; }
+
+NETEM_ARGS=()
+[ -z "$NETEM" ] || NETEM_ARGS=(--netem "$NETEM")
+for ((i = 0; i < N; i++)); do
+    CONNECT=()
+    for ((j = 0; j < N; j++)); do
+        [ "$j" -eq "$i" ] || CONNECT+=(--connect "tcp/127.0.0.1:${PORTS[$j]}")
+    done
+    "$AGENT" --config "$CONFIG" --id "$i" --out "$OUT" \
+        --listen "tcp/127.0.0.1:${PORTS[$i]}" "${CONNECT[@]+"${CONNECT[@]}"}" \
+        "${NETEM_ARGS[@]+"${NETEM_ARGS[@]}"}" --timeout "$TIMEOUT" \
+        "${AGENT_ARGS[@]+"${AGENT_ARGS[@]}"}" \
+        >"$OUT/agent-$i.stdout" 2>"$OUT/agent-$i.stderr" &
+    PIDS[$i]=$!
+    STATE[$i]=running
+    CODE[$i]=""
+done
+[ "$QUIET" = 1 ] || echo "run-mission.sh: $MISSION: $N agents on ports ${PORTS[*]}, out $OUT${NETEM:+, netem $NETEM}"
+
+agent_label() { # id -> progress word
+    local i=$1 log="$OUT/agent-$1.log"
+    case "${STATE[$i]}" in
+        killed) echo "KILLED"; return ;;
+        exited)
+            if [ "${CODE[$i]}" = 0 ] && [ -f "$OUT/agent-$i.json" ]; then echo "done"; else echo "exit ${CODE[$i]}"; fi
+            return ;;
+    esac
+    if [ ! -s "$log" ]; then echo "starting"; return; fi
+    # The last of "converged" / "resuming" decides.
+    local last
+    last="$(grep -E 'every agent converged on our digest|state changed after agreement' "$log" 2>/dev/null | tail -n 1)"
+    case "$last" in
+        *"every agent converged"*) echo "agreed" ;;
+        *) echo "bidding" ;;
+    esac
+}
+
+DEADLINE="$(awk -v t="$TIMEOUT" 'BEGIN{print t + 30}')"
+LAST_LINE=""
+LAST_PRINT=0
+while :; do
+    running=0
+    for ((i = 0; i < N; i++)); do
+        [ "${STATE[$i]}" = running ] || continue
+        if kill -0 "${PIDS[$i]}" 2>/dev/null; then
+            running=$((running + 1))
+        else
+            wait "${PIDS[$i]}"; CODE[$i]=$?
+            STATE[$i]=exited
+        fi
+    done
+    el="$(elapsed)"
+    # Faults due now: only agents still running and without a result.
+    for id in "${!KILL_AT[@]}"; do
+        if [ "${STATE[$id]}" = running ] && awk -v e="$el" -v k="${KILL_AT[$id]}" 'BEGIN{exit !(e >= k)}'; then
+            if [ -f "$OUT/agent-$id.json" ]; then
+                [ "$QUIET" = 1 ] || echo "run-mission.sh: agent $id already finished at ${el}s, not killed"
+            else
+                kill -KILL "${PIDS[$id]}" 2>/dev/null
+                wait "${PIDS[$id]}" 2>/dev/null
+                STATE[$id]=killed
+                CODE[$id]=137
+                KILLED+=("$id")
+                running=$((running - 1))
+                [ "$QUIET" = 1 ] || echo "run-mission.sh: SIGKILL agent $id at ${el}s"
+            fi
+            unset "KILL_AT[$id]"
+        fi
+    done
+    if [ "$QUIET" != 1 ]; then
+        line=""
+        for ((i = 0; i < N; i++)); do line+=" $i:$(agent_label "$i")"; done
+        secs="${el%.*}"
+        if [ "$line" != "$LAST_LINE" ] || [ $((secs - LAST_PRINT)) -ge 5 ]; then
+            printf '[%6ss]%s\n' "$el" "$line"
+            LAST_LINE="$line"
+            LAST_PRINT="$secs"
+        fi
+    fi
+    [ "$running" -gt 0 ] || break
+    if awk -v e="$el" -v d="$DEADLINE" 'BEGIN{exit !(e >= d)}'; then
+        echo "run-mission.sh: agents still running after ${el}s; stopping them" >&2
+        for ((i = 0; i < N; i++)); do
+            [ "${STATE[$i]}" = running ] && kill -TERM "${PIDS[$i]}" 2>/dev/null
+        done
+        sleep 3
+        for ((i = 0; i < N; i++)); do
+            if [ "${STATE[$i]}" = running ]; then
+                kill -KILL "${PIDS[$i]}" 2>/dev/null
+                wait "${PIDS[$i]}" 2>/dev/null; CODE[$i]=$?
+                STATE[$i]=exited
+            fi
+        done
+        break
+    fi
+    sleep 0.5
+done
+trap - INT TERM
+WALL="$(elapsed)"
+
+# Agents that failed before writing anything: show their last words.
+for ((i = 0; i < N; i++)); do
+    if [ "${STATE[$i]}" = exited ] && [ "${CODE[$i]}" != 0 ] && [ -s "$OUT/agent-$i.stderr" ]; then
+        echo "agent $i (exit ${CODE[$i]}): $(tail -n 1 "$OUT/agent-$i.stderr")" >&2
+    fi
+done
+
+REPORT_ARGS=(mission --config "$CONFIG" --out "$OUT" --wall-time "$WALL")
+for id in "${KILLED[@]+"${KILLED[@]}"}"; do REPORT_ARGS+=(--killed "$id"); done
+for ((i = 0; i < N; i++)); do
+    [ -z "${CODE[$i]}" ] || [ "${STATE[$i]}" = killed ] || REPORT_ARGS+=(--exit "$i=${CODE[$i]}")
+done
+[ -z "$NETEM" ] || REPORT_ARGS+=(--netem "$NETEM")
+[ "$PICTURES" = 1 ] || REPORT_ARGS+=(--no-pictures)
+echo
+"$REPORT" "${REPORT_ARGS[@]}"
+rc=$?
+[ "$rc" -le 2 ] || rc=1
+exit "$rc"

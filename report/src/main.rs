@@ -1,1 +1,209 @@
-fn main() {}
+//! `cbba-report`: the mission report (DESIGN.md §8).
+//!
+//! ```text
+//! cbba-report mission --config FILE --out DIR [--killed ID]... [--exit ID=CODE]...
+//!                     [--netem SPEC] [--wall-time S] [--no-pictures]
+//! cbba-report sweep --out DIR RUN_DIR...
+//! cbba-report info --config FILE
+//! cbba-report free-ports N
+//! ```
+//!
+//! Exit codes: 0 the run is ok (or the subcommand succeeded), 1 the mission
+//! failed (the reason on one line), 2 bad arguments, config or files.
+
+use clap::{Parser, Subcommand};
+use report::{ReportError, RunInfo};
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "cbba-report",
+    version,
+    about = "Merges agent results, verifies, prints and draws a mission"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Merge <out>/agent-<id>.json into <out>/summary.json, verify every
+    /// trajectory, print the table and draw the SVGs. Exit 0 iff the run is ok.
+    Mission {
+        /// The scenario file the agents ran.
+        #[arg(long, value_name = "FILE")]
+        config: PathBuf,
+        /// The run's output folder (holds agent-<id>.json).
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// An agent the runner SIGKILLed (repeatable).
+        #[arg(long, value_name = "ID")]
+        killed: Vec<usize>,
+        /// An agent process's exit code, `ID=CODE` (repeatable).
+        #[arg(long = "exit", value_name = "ID=CODE", value_parser = parse_exit)]
+        exits: Vec<(usize, i32)>,
+        /// The --netem spec the agents were given.
+        #[arg(long, value_name = "SPEC")]
+        netem: Option<String>,
+        /// Wall time of the whole run (s) [default: the agents' longest].
+        #[arg(long, value_name = "S")]
+        wall_time: Option<f64>,
+        /// Skip the pictures.
+        #[arg(long)]
+        no_pictures: bool,
+    },
+    /// Aggregate fault-sweep runs (folders loss<L>_delay<D>_seed<S>) into
+    /// <out>/sweep.csv and <out>/sweep.svg.
+    Sweep {
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Title of the plot.
+        #[arg(long, default_value = "convergence time vs loss and delay")]
+        title: String,
+        #[arg(required = true, value_name = "RUN_DIR")]
+        runs: Vec<PathBuf>,
+    },
+    /// Validate a scenario and print `mission=<name>`, `agents=<n>`,
+    /// `tasks=<m>`, `horizon=<s>` (one per line, for scripts).
+    Info {
+        #[arg(long, value_name = "FILE")]
+        config: PathBuf,
+    },
+    /// Print N free TCP ports on 127.0.0.1, one per line (bound to port 0
+    /// together, then released: another process may still take one).
+    FreePorts {
+        #[arg(value_name = "N")]
+        n: usize,
+    },
+}
+
+fn parse_exit(s: &str) -> Result<(usize, i32), String> {
+    let (id, code) = s
+        .split_once('=')
+        .ok_or_else(|| format!("`{s}` is not ID=CODE"))?;
+    Ok((
+        id.trim()
+            .parse()
+            .map_err(|_| format!("`{id}` is not an agent id"))?,
+        code.trim()
+            .parse()
+            .map_err(|_| format!("`{code}` is not an exit code"))?,
+    ))
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("cbba-report: {e}");
+            ExitCode::from(if e.is_usage() { 2 } else { 1 })
+        }
+    }
+}
+
+fn run(cli: Cli) -> report::Result<ExitCode> {
+    match cli.command {
+        Command::Mission {
+            config,
+            out,
+            killed,
+            exits,
+            netem,
+            wall_time,
+            no_pictures,
+        } => {
+            let scenario = scenario::Scenario::load(&config)?;
+            if !out.is_dir() {
+                return Err(ReportError::Usage(format!(
+                    "--out {}: no such folder (did the agents run?)",
+                    out.display()
+                )));
+            }
+            if let Some(w) = wall_time {
+                if !(w.is_finite() && w >= 0.0) {
+                    return Err(ReportError::Usage(format!(
+                        "--wall-time {w}: not a duration"
+                    )));
+                }
+            }
+            let info = RunInfo {
+                killed: killed.into_iter().collect::<BTreeSet<_>>(),
+                exit_codes: exits.into_iter().collect::<BTreeMap<_, _>>(),
+                wall_time_s: wall_time,
+                netem_spec: netem,
+            };
+            let summary = report::summarize_dir(&scenario, &out, &info)?;
+            let path = report::write_summary(&out, &summary)?;
+            print!("{}", report::render_table(&summary));
+            println!("summary: {}", path.display());
+            if !no_pictures {
+                let trajs = report::trajectories(&scenario, &out, &summary);
+                let files = report::draw_all(&scenario, &summary, &trajs, &out)?;
+                let names: Vec<String> = files
+                    .iter()
+                    .filter_map(|f| f.file_name().map(|n| n.to_string_lossy().into_owned()))
+                    .collect();
+                println!("pictures: {}/{{{}}}", out.display(), names.join(","));
+            }
+            Ok(match summary.reason() {
+                None => ExitCode::SUCCESS,
+                Some(r) => {
+                    eprintln!("cbba-report: {}: FAILED: {r}", summary.mission);
+                    ExitCode::from(1)
+                }
+            })
+        }
+        Command::Sweep { out, title, runs } => {
+            std::fs::create_dir_all(&out).map_err(|source| ReportError::Io {
+                path: out.clone(),
+                source,
+            })?;
+            let rows = report::read_runs(&runs)?;
+            let csv = out.join("sweep.csv");
+            std::fs::write(&csv, report::sweep_csv(&rows)).map_err(|source| ReportError::Io {
+                path: csv.clone(),
+                source,
+            })?;
+            let svg = out.join("sweep.svg");
+            report::plot_sweep(&rows, &svg, &title)?;
+            print!("{}", report::render_sweep(&rows));
+            println!("sweep: {} {}", csv.display(), svg.display());
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Info { config } => {
+            let s = scenario::Scenario::load(&config)?;
+            println!("mission={}", s.mission.name);
+            println!("agents={}", s.agents.len());
+            println!("tasks={}", s.tasks.len());
+            println!("horizon={}", s.mission.horizon);
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::FreePorts { n } => {
+            if n == 0 || n > 1000 {
+                return Err(ReportError::Usage(format!(
+                    "free-ports {n}: ask for 1..=1000 ports"
+                )));
+            }
+            // Hold all of them at once so the N are distinct.
+            let listeners = (0..n)
+                .map(|_| std::net::TcpListener::bind(("127.0.0.1", 0)))
+                .collect::<std::io::Result<Vec<_>>>()
+                .map_err(|source| ReportError::Io {
+                    path: PathBuf::from("127.0.0.1:0"),
+                    source,
+                })?;
+            for l in &listeners {
+                let port = l.local_addr().map_err(|source| ReportError::Io {
+                    path: PathBuf::from("127.0.0.1:0"),
+                    source,
+                })?;
+                println!("{}", port.port());
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}

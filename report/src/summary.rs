@@ -1,0 +1,834 @@
+//! Merging `agent-<id>.json` files into one [`Summary`] and judging the run.
+//!
+//! Survivors are the agents the runner did not kill. The run is **ok** iff
+//! every survivor wrote a result with status `done`, all survivors agree
+//! (equal digests and equal task views), the assignment is conflict-free,
+//! it is complete, and every committed trajectory passes the verifier.
+//!
+//! * **Agreed**: every survivor has a result, all digests are equal and all
+//!   task views (winner and bid per task) are equal.
+//! * **Conflict-free**: no task in two survivors' paths or twice in one; the
+//!   agreed winner of every task in a path is that path's agent; every task
+//!   with a surviving winner is in the winner's path; bundles within
+//!   capacity and paths a reordering of bundles.
+//! * **Complete**: no task is still won by a killed agent; a task nobody
+//!   won is a failure while some survivor had spare capacity (it could
+//!   have taken it), and only a note when every survivor is full (a
+//!   capacity shortfall after a kill is not the algorithm's fault).
+//! * **Verified**: [`stgcs::verify::verify_trajectory`] on every survivor's
+//!   trajectory (static and moving obstacles, speed, bounds, horizon, task
+//!   met at its time), plus checks of our own: the trajectory starts at the
+//!   agent's start, legs match the path and the arrivals, and each
+//!   committed arrival equals the arrival its bid was computed with.
+//!
+//! The inter-agent minimum separation is reported (sampled every 10 ms) but
+//! does not decide the outcome: CBBA+ST-GCS does not deconflict agents
+//! from one another, so a close approach is information, not a bug here.
+
+use crate::traj::{min_separation, Separation, Trajectory};
+use agent::{AgentResult, AgentStatus};
+use scenario::{NetemConfig, Scenario};
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+use stgcs::verify::{verify_trajectory, VerifyReport};
+use stgcs::Target;
+
+/// Time step of the inter-agent separation check (s).
+pub const SEPARATION_STEP_S: f64 = 0.01;
+/// Tolerance on times (s) when comparing arrivals.
+const TIME_TOL: f64 = 1e-6;
+/// Tolerance on the trajectory's first point vs the agent's start (m, s).
+const START_TOL: f64 = 1e-3;
+/// Violations kept per agent in the summary.
+const MAX_VIOLATIONS: usize = 8;
+
+/// What the runner knows that the agent files do not.
+#[derive(Debug, Clone, Default)]
+pub struct RunInfo {
+    /// Agents the runner SIGKILLed while they ran.
+    pub killed: BTreeSet<usize>,
+    /// Exit codes of the agent processes, when known.
+    pub exit_codes: BTreeMap<usize, i32>,
+    /// Wall time of the whole run (s); otherwise the agents' longest.
+    pub wall_time_s: Option<f64>,
+    /// The `--netem` spec given to every agent.
+    pub netem_spec: Option<String>,
+}
+
+/// One agent file as found on disk.
+#[derive(Debug, Clone)]
+pub enum AgentFile {
+    Loaded(Box<AgentResult>),
+    /// No file at this path.
+    Missing(PathBuf),
+    /// A file that is not a result of this mission; the message says why.
+    Unreadable {
+        path: PathBuf,
+        message: String,
+    },
+}
+
+/// How an agent ended, as the summary says it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    Done,
+    Split,
+    Timeout,
+    Interrupted,
+    /// SIGKILLed by the runner (fault injection).
+    Killed,
+    /// No result file.
+    Missing,
+    /// A result file that could not be used.
+    Unreadable,
+}
+
+impl From<AgentStatus> for Outcome {
+    fn from(s: AgentStatus) -> Outcome {
+        match s {
+            AgentStatus::Done => Outcome::Done,
+            AgentStatus::Split => Outcome::Split,
+            AgentStatus::Timeout => Outcome::Timeout,
+            AgentStatus::Interrupted => Outcome::Interrupted,
+        }
+    }
+}
+
+impl Outcome {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Outcome::Done => "done",
+            Outcome::Split => "split",
+            Outcome::Timeout => "timeout",
+            Outcome::Interrupted => "interrupted",
+            Outcome::Killed => "killed",
+            Outcome::Missing => "missing",
+            Outcome::Unreadable => "unreadable",
+        }
+    }
+}
+
+/// One trajectory's verification, as kept in the summary.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct AgentVerification {
+    pub ok: bool,
+    pub collision_free: bool,
+    pub speed_ok: bool,
+    pub in_bounds: bool,
+    pub horizon_ok: bool,
+    pub rendezvous_ok: bool,
+    pub start_ok: bool,
+    pub bids_match: bool,
+    pub legs_consistent: bool,
+    /// `None` without obstacles.
+    pub min_clearance_m: Option<f64>,
+    pub max_speed_seen: f64,
+    /// The first few violations, in words.
+    pub violations: Vec<String>,
+}
+
+/// One agent's line of the summary.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct AgentSummary {
+    pub id: usize,
+    pub name: String,
+    pub status: Outcome,
+    pub exit_code: Option<i32>,
+    /// Why the file could not be used, for missing/unreadable.
+    pub error: Option<String>,
+    pub bundle: Vec<String>,
+    pub path: Vec<String>,
+    pub arrivals: Vec<f64>,
+    pub finish_time: f64,
+    pub messages_sent: u64,
+    pub messages_received: u64,
+    pub messages_rejected: u64,
+    pub netem_dropped: u64,
+    pub gcs_solves: u64,
+    pub cache_hits: u64,
+    pub converged_after_s: Option<f64>,
+    pub wall_time_s: Option<f64>,
+    pub digest: Option<String>,
+    pub dead: Vec<usize>,
+    pub unreachable: Vec<usize>,
+    pub verification: Option<AgentVerification>,
+}
+
+/// One task's line of the summary (the agreed view).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TaskSummary {
+    pub name: String,
+    pub moving: bool,
+    /// Winning agent id, or null.
+    pub winner: Option<usize>,
+    pub winner_name: Option<String>,
+    pub bid: Option<f64>,
+    /// Arrival of the winner's committed trajectory (s).
+    pub arrival: Option<f64>,
+}
+
+/// Verification of all committed trajectories together.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Verification {
+    /// All checks below passed on every verified trajectory.
+    pub ok: bool,
+    pub collision_free: bool,
+    pub speed_ok: bool,
+    pub in_bounds: bool,
+    pub horizon_ok: bool,
+    pub rendezvous_ok: bool,
+    pub start_ok: bool,
+    pub bids_match: bool,
+    pub legs_consistent: bool,
+    /// Smallest obstacle clearance over all trajectories (m); null without obstacles.
+    pub min_clearance_m: Option<f64>,
+    pub max_speed_seen: f64,
+    /// Trajectories checked (survivors with at least one leg).
+    pub trajectories: usize,
+}
+
+/// `<out>/summary.json`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Summary {
+    pub mission: String,
+    pub mission_hash: String,
+    pub config: String,
+    pub seed: u64,
+    /// The link model every agent ran with (scenario `[netem]` + `--netem`).
+    pub netem: NetemConfig,
+    pub netem_spec: Option<String>,
+    pub agents: Vec<AgentSummary>,
+    pub tasks: Vec<TaskSummary>,
+    pub killed: Vec<usize>,
+    /// Tasks in some survivor's path.
+    pub completed: usize,
+    pub total_tasks: usize,
+    /// Latest task arrival (s).
+    pub mission_duration: f64,
+    pub agreed: bool,
+    pub conflict_free: bool,
+    pub complete: bool,
+    pub verification: Verification,
+    pub separation: Option<Separation>,
+    /// Latest `converged_after_s` among survivors (s).
+    pub convergence_time_s: Option<f64>,
+    pub messages_sent: u64,
+    pub messages_received: u64,
+    pub messages_rejected: u64,
+    pub netem_dropped: u64,
+    pub gcs_solves: u64,
+    pub cache_hits: u64,
+    pub wall_time_s: f64,
+    /// The run counts: see the module docs.
+    pub ok: bool,
+    /// Why not, most fundamental first; `problems[0]` is the one-line reason.
+    pub problems: Vec<String>,
+    /// Things worth knowing that do not fail the run.
+    pub notes: Vec<String>,
+}
+
+impl Summary {
+    /// The one-line reason the run failed, or `None` when it is ok.
+    pub fn reason(&self) -> Option<String> {
+        if self.ok {
+            None
+        } else {
+            let first = self
+                .problems
+                .first()
+                .cloned()
+                .unwrap_or_else(|| "failed".into());
+            Some(if self.problems.len() > 1 {
+                format!("{first} (+{} more)", self.problems.len() - 1)
+            } else {
+                first
+            })
+        }
+    }
+}
+
+/// Path of agent `id`'s result file in `dir`.
+pub fn agent_file_path(dir: &Path, id: usize) -> PathBuf {
+    dir.join(format!("agent-{id}.json"))
+}
+
+/// Reads `<dir>/agent-<id>.json` and checks it belongs to this mission.
+pub fn read_agent_file(scenario: &Scenario, dir: &Path, id: usize) -> AgentFile {
+    let path = agent_file_path(dir, id);
+    let text = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return AgentFile::Missing(path),
+        Err(e) => {
+            return AgentFile::Unreadable {
+                path,
+                message: e.to_string(),
+            }
+        }
+    };
+    let result: AgentResult = match serde_json::from_str(&text) {
+        Ok(r) => r,
+        Err(e) => {
+            return AgentFile::Unreadable {
+                path,
+                message: format!("not an agent result: {e}"),
+            }
+        }
+    };
+    let want = format!("{:016x}", scenario.mission_hash());
+    let message = if result.id != id {
+        Some(format!("holds agent {} instead of {id}", result.id))
+    } else if result.mission_hash != want {
+        Some(format!(
+            "written for another mission or config (mission `{}`, hash {}; expected `{}`, {want})",
+            result.mission, result.mission_hash, scenario.mission.name
+        ))
+    } else if result.path.len() != result.arrivals.len() {
+        Some(format!(
+            "path has {} tasks but arrivals has {}",
+            result.path.len(),
+            result.arrivals.len()
+        ))
+    } else {
+        None
+    };
+    match message {
+        Some(message) => AgentFile::Unreadable { path, message },
+        None => AgentFile::Loaded(Box::new(result)),
+    }
+}
+
+/// Reads every agent's file from `dir` and summarises the run.
+pub fn summarize_dir(scenario: &Scenario, dir: &Path, info: &RunInfo) -> crate::Result<Summary> {
+    let files: Vec<AgentFile> = (0..scenario.agents.len())
+        .map(|id| read_agent_file(scenario, dir, id))
+        .collect();
+    summarize(scenario, &files, info)
+}
+
+/// The merge: `files[id]` is agent `id`'s file.
+pub fn summarize(
+    scenario: &Scenario,
+    files: &[AgentFile],
+    info: &RunInfo,
+) -> crate::Result<Summary> {
+    let n = scenario.agents.len();
+    if files.len() != n {
+        return Err(crate::ReportError::Usage(format!(
+            "{} agent files for a scenario with {n} agents",
+            files.len()
+        )));
+    }
+    if let Some(&k) = info.killed.iter().find(|&&k| k >= n) {
+        return Err(crate::ReportError::Usage(format!(
+            "--killed {k}: the scenario has {n} agents (ids 0..={})",
+            n.saturating_sub(1)
+        )));
+    }
+    let netem = match &info.netem_spec {
+        Some(s) => netem::NetemSpec::parse(s)?.apply(scenario.netem.as_ref())?,
+        None => netem::NetemSpec::default().apply(scenario.netem.as_ref())?,
+    };
+    let mut problems = Vec::new();
+    let mut notes = Vec::new();
+
+    // Per-agent lines; `alive` are survivors with a usable result.
+    let mut agents = Vec::with_capacity(n);
+    let mut alive: Vec<&AgentResult> = Vec::new();
+    for (id, file) in files.iter().enumerate() {
+        let a = &scenario.agents[id];
+        let exit_code = info.exit_codes.get(&id).copied();
+        let killed = info.killed.contains(&id);
+        let (status, error, result) = match file {
+            _ if killed => (Outcome::Killed, None, None),
+            AgentFile::Loaded(r) => (Outcome::from(r.status), None, Some(r.as_ref())),
+            AgentFile::Missing(p) => (
+                Outcome::Missing,
+                Some(format!("no result file {}", p.display())),
+                None,
+            ),
+            AgentFile::Unreadable { path, message } => (
+                Outcome::Unreadable,
+                Some(format!("{}: {message}", path.display())),
+                None,
+            ),
+        };
+        let label = format!("agent {id} ({})", a.name);
+        match status {
+            Outcome::Done | Outcome::Killed => {}
+            Outcome::Missing | Outcome::Unreadable => problems.push(format!(
+                "{label}: {}{}",
+                error.clone().unwrap_or_default(),
+                exit_code
+                    .map(|c| format!(" (exit code {c})"))
+                    .unwrap_or_default()
+            )),
+            Outcome::Split => {
+                let u = result.map(|r| r.unreachable.clone()).unwrap_or_default();
+                problems.push(format!("{label}: finished split, agents {u:?} unreachable"))
+            }
+            other => problems.push(format!("{label}: status {}", other.as_str())),
+        }
+        if let Some(r) = result {
+            alive.push(r);
+        }
+        let c = result.map(|r| r.counters.clone()).unwrap_or_default();
+        agents.push(AgentSummary {
+            id,
+            name: a.name.clone(),
+            status,
+            exit_code,
+            error,
+            bundle: result.map(|r| r.bundle.clone()).unwrap_or_default(),
+            path: result.map(|r| r.path.clone()).unwrap_or_default(),
+            arrivals: result.map(|r| r.arrivals.clone()).unwrap_or_default(),
+            finish_time: result.map_or(0.0, |r| r.finish_time),
+            messages_sent: c.messages_sent,
+            messages_received: c.messages_received,
+            messages_rejected: c.messages_rejected,
+            netem_dropped: c.netem_dropped,
+            gcs_solves: c.gcs_solves,
+            cache_hits: c.cache_hits,
+            converged_after_s: result.map(|r| r.converged_after_s),
+            wall_time_s: result.map(|r| r.wall_time_s),
+            digest: result.map(|r| r.digest.clone()),
+            dead: result.map(|r| r.dead.clone()).unwrap_or_default(),
+            unreachable: result.map(|r| r.unreachable.clone()).unwrap_or_default(),
+            verification: None,
+        });
+    }
+    let survivors: Vec<usize> = (0..n).filter(|k| !info.killed.contains(k)).collect();
+    if survivors.is_empty() {
+        problems.push("every agent was killed".into());
+    }
+
+    // Agreement over survivors with results.
+    let all_present = alive.len() == survivors.len();
+    let mut agreed = all_present && !alive.is_empty();
+    if let Some(first) = alive.first() {
+        for r in &alive[1..] {
+            if r.digest != first.digest {
+                agreed = false;
+                problems.push(format!(
+                    "disagreement: agent {} has digest {}, agent {} has {}",
+                    first.id, first.digest, r.id, r.digest
+                ));
+            } else if !same_views(first, r) {
+                agreed = false;
+                problems.push(format!(
+                    "disagreement: agents {} and {} have equal digests but different task views",
+                    first.id, r.id
+                ));
+            }
+        }
+        for r in &alive {
+            if r.tasks.len() != scenario.tasks.len()
+                || r.tasks
+                    .iter()
+                    .zip(&scenario.tasks)
+                    .any(|(v, t)| v.task != t.name)
+            {
+                agreed = false;
+                problems.push(format!(
+                    "agent {}: its task view does not list the scenario's {} tasks in order",
+                    r.id,
+                    scenario.tasks.len()
+                ));
+            }
+        }
+    }
+
+    // The agreed view (the first survivor's; with disagreement the table
+    // still shows something, and `agreed` says not to trust it).
+    let view: Vec<(Option<usize>, Option<f64>)> = (0..scenario.tasks.len())
+        .map(|j| {
+            alive
+                .first()
+                .and_then(|r| r.tasks.get(j))
+                .map_or((None, None), |v| (v.winner, Some(v.bid)))
+        })
+        .collect();
+
+    // Conflicts.
+    let mut conflict_free = true;
+    let mut holder: BTreeMap<String, usize> = BTreeMap::new();
+    let mut arrival_of: BTreeMap<String, f64> = BTreeMap::new();
+    for r in &alive {
+        let cap = scenario.agents[r.id].capacity;
+        if r.bundle.len() > cap {
+            conflict_free = false;
+            problems.push(format!(
+                "conflict: agent {} holds {} tasks, capacity {cap}",
+                r.id,
+                r.bundle.len()
+            ));
+        }
+        let (mut b, mut p) = (r.bundle.clone(), r.path.clone());
+        b.sort();
+        p.sort();
+        if b != p {
+            conflict_free = false;
+            problems.push(format!(
+                "conflict: agent {} path {:?} is not a reordering of its bundle {:?}",
+                r.id, r.path, r.bundle
+            ));
+        }
+        for (task, &t) in r.path.iter().zip(&r.arrivals) {
+            let Some(j) = scenario.task_index(task) else {
+                conflict_free = false;
+                problems.push(format!("agent {}: path has unknown task `{task}`", r.id));
+                continue;
+            };
+            if let Some(other) = holder.insert(task.clone(), r.id) {
+                conflict_free = false;
+                problems.push(if other == r.id {
+                    format!("conflict: `{task}` twice in agent {}'s path", r.id)
+                } else {
+                    format!(
+                        "conflict: `{task}` in the paths of agents {other} and {}",
+                        r.id
+                    )
+                });
+            }
+            arrival_of.insert(task.clone(), t);
+            if view[j].0 != Some(r.id) {
+                conflict_free = false;
+                problems.push(format!(
+                    "conflict: `{task}` is in agent {}'s path but the agreed winner is {}",
+                    r.id,
+                    view[j].0.map_or("nobody".into(), |w| format!("agent {w}"))
+                ));
+            }
+        }
+    }
+    for (j, t) in scenario.tasks.iter().enumerate() {
+        if let Some(w) = view[j].0 {
+            let in_path = holder.get(&t.name) == Some(&w);
+            if survivors.contains(&w) && alive.iter().any(|r| r.id == w) && !in_path {
+                conflict_free = false;
+                problems.push(format!(
+                    "conflict: agent {w} won `{}` but it is not in its path",
+                    t.name
+                ));
+            }
+        }
+    }
+
+    // Completeness.
+    let mut complete = true;
+    let spare: usize = alive
+        .iter()
+        .map(|r| scenario.agents[r.id].capacity.saturating_sub(r.path.len()))
+        .sum();
+    let mut unassigned = Vec::new();
+    for (j, t) in scenario.tasks.iter().enumerate() {
+        match view[j].0 {
+            Some(w) if info.killed.contains(&w) => {
+                complete = false;
+                problems.push(format!(
+                    "incomplete: `{}` is still assigned to killed agent {w}",
+                    t.name
+                ));
+            }
+            Some(_) => {}
+            None => unassigned.push(t.name.clone()),
+        }
+    }
+    if !unassigned.is_empty() && !alive.is_empty() {
+        if spare > 0 {
+            complete = false;
+            problems.push(format!(
+                "incomplete: {} unassigned while survivors had {spare} free bundle slots",
+                unassigned.join(", ")
+            ));
+        } else {
+            notes.push(format!(
+                "capacity-limited: {} unassigned, every survivor's bundle is full",
+                unassigned.join(", ")
+            ));
+        }
+    }
+
+    // Verification.
+    let mut ver = Verification {
+        ok: true,
+        collision_free: true,
+        speed_ok: true,
+        in_bounds: true,
+        horizon_ok: true,
+        rendezvous_ok: true,
+        start_ok: true,
+        bids_match: true,
+        legs_consistent: true,
+        min_clearance_m: None,
+        max_speed_seen: 0.0,
+        trajectories: 0,
+    };
+    let mut trajs = Vec::new();
+    let mut radii = Vec::new();
+    for r in &alive {
+        let start = scenario.agents[r.id].start;
+        trajs.push(Trajectory::from_result(r, start));
+        radii.push(scenario.agents[r.id].radius);
+        if r.legs.is_empty() && r.path.is_empty() {
+            continue;
+        }
+        let v = verify_agent(scenario, r);
+        ver.trajectories += 1;
+        ver.collision_free &= v.collision_free;
+        ver.speed_ok &= v.speed_ok;
+        ver.in_bounds &= v.in_bounds;
+        ver.horizon_ok &= v.horizon_ok;
+        ver.rendezvous_ok &= v.rendezvous_ok;
+        ver.start_ok &= v.start_ok;
+        ver.bids_match &= v.bids_match;
+        ver.legs_consistent &= v.legs_consistent;
+        ver.max_speed_seen = ver.max_speed_seen.max(v.max_speed_seen);
+        if let Some(c) = v.min_clearance_m {
+            ver.min_clearance_m = Some(ver.min_clearance_m.map_or(c, |m: f64| m.min(c)));
+        }
+        if !v.ok {
+            ver.ok = false;
+            problems.push(format!(
+                "verification failed for agent {}: {}",
+                r.id,
+                v.violations
+                    .first()
+                    .cloned()
+                    .unwrap_or_else(|| "see summary.json".into())
+            ));
+        }
+        agents[r.id].verification = Some(v);
+    }
+    let separation = min_separation(&trajs, &radii, SEPARATION_STEP_S);
+    if let Some(s) = &separation {
+        if !s.ok {
+            notes.push(format!(
+                "agents {} and {} come within {:.2} m at t = {:.2} s (radii sum {:.2} m): not deconflicted",
+                s.agents[0], s.agents[1], s.min_distance_m, s.time_s, s.required_m
+            ));
+        }
+    }
+
+    let tasks: Vec<TaskSummary> = scenario
+        .tasks
+        .iter()
+        .enumerate()
+        .map(|(j, t)| {
+            let winner = view[j].0;
+            TaskSummary {
+                name: t.name.clone(),
+                moving: t.is_moving(),
+                winner,
+                winner_name: winner
+                    .and_then(|w| scenario.agents.get(w))
+                    .map(|a| a.name.clone()),
+                bid: view[j].1.filter(|b| b.is_finite()),
+                arrival: arrival_of.get(&t.name).copied(),
+            }
+        })
+        .collect();
+    let completed = holder.len();
+    let mission_duration = arrival_of.values().copied().fold(0.0, f64::max);
+    let sum = |f: fn(&AgentSummary) -> u64| agents.iter().map(f).sum::<u64>();
+    let wall_time_s = info
+        .wall_time_s
+        .unwrap_or_else(|| alive.iter().map(|r| r.wall_time_s).fold(0.0, f64::max));
+    let convergence_time_s = if alive.is_empty() {
+        None
+    } else {
+        Some(
+            alive
+                .iter()
+                .map(|r| r.converged_after_s)
+                .fold(0.0, f64::max),
+        )
+    };
+    Ok(Summary {
+        mission: scenario.mission.name.clone(),
+        mission_hash: format!("{:016x}", scenario.mission_hash()),
+        config: scenario.source.display().to_string(),
+        seed: scenario.mission.seed,
+        netem,
+        netem_spec: info.netem_spec.clone(),
+        messages_sent: sum(|a| a.messages_sent),
+        messages_received: sum(|a| a.messages_received),
+        messages_rejected: sum(|a| a.messages_rejected),
+        netem_dropped: sum(|a| a.netem_dropped),
+        gcs_solves: sum(|a| a.gcs_solves),
+        cache_hits: sum(|a| a.cache_hits),
+        agents,
+        tasks,
+        killed: info.killed.iter().copied().collect(),
+        completed,
+        total_tasks: scenario.tasks.len(),
+        mission_duration,
+        agreed,
+        conflict_free,
+        complete,
+        ok: problems.is_empty(),
+        verification: ver,
+        separation,
+        convergence_time_s,
+        wall_time_s,
+        problems,
+        notes,
+    })
+}
+
+fn same_views(a: &AgentResult, b: &AgentResult) -> bool {
+    a.tasks.len() == b.tasks.len()
+        && a.tasks.iter().zip(&b.tasks).all(|(x, y)| {
+            x.task == y.task && x.winner == y.winner && x.bid.to_bits() == y.bid.to_bits()
+        })
+}
+
+/// Verifies one survivor's committed trajectory.
+pub fn verify_agent(scenario: &Scenario, r: &AgentResult) -> AgentVerification {
+    let mut violations = Vec::new();
+    let agent = &scenario.agents[r.id];
+    // Legs against the path and arrivals.
+    let mut legs_consistent = r.legs.len() == r.path.len();
+    if !legs_consistent {
+        violations.push(format!(
+            "{} legs for a path of {} tasks",
+            r.legs.len(),
+            r.path.len()
+        ));
+    }
+    let mut bids_match = true;
+    let mut visits = Vec::new();
+    for (i, leg) in r.legs.iter().enumerate() {
+        if r.path.get(i) != Some(&leg.task) {
+            legs_consistent = false;
+            violations.push(format!(
+                "leg {i} goes to `{}`, path says {:?}",
+                leg.task,
+                r.path.get(i)
+            ));
+        }
+        if r.arrivals
+            .get(i)
+            .is_none_or(|&a| (a - leg.arrival).abs() > TIME_TOL)
+        {
+            legs_consistent = false;
+            violations.push(format!(
+                "leg {i} arrives at {:.6} s, arrivals say {:?}",
+                leg.arrival,
+                r.arrivals.get(i)
+            ));
+        }
+        if (leg.arrival - leg.bid_arrival).abs() > TIME_TOL {
+            bids_match = false;
+            violations.push(format!(
+                "leg {i} (`{}`): committed arrival {:.6} s, bid with {:.6} s",
+                leg.task, leg.arrival, leg.bid_arrival
+            ));
+        }
+        match scenario.task_index(&leg.task) {
+            Some(j) => visits.push((Target::from_task(&scenario.tasks[j]), leg.arrival)),
+            None => {
+                legs_consistent = false;
+                violations.push(format!("leg {i}: unknown task `{}`", leg.task));
+            }
+        }
+    }
+    let curves: Vec<Vec<stgcs::Point4>> = r
+        .legs
+        .iter()
+        .flat_map(|l| l.control_points.iter().cloned())
+        .collect();
+    let start_ok = match curves.first().and_then(|c| c.first()) {
+        Some(p) => {
+            let d = (0..3)
+                .map(|k| (p[k] - agent.start[k]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            let ok = d <= START_TOL && p[3] >= -START_TOL;
+            if !ok {
+                violations.push(format!(
+                    "trajectory starts at ({:.3}, {:.3}, {:.3}) t = {:.3}, the agent starts at {:?}",
+                    p[0], p[1], p[2], p[3], agent.start
+                ));
+            }
+            ok
+        }
+        None => {
+            if !r.path.is_empty() {
+                violations.push("a path without control points".into());
+            }
+            r.path.is_empty()
+        }
+    };
+    if curves
+        .iter()
+        .any(|c| c.is_empty() || c.iter().any(|p| p.iter().any(|x| !x.is_finite())))
+    {
+        violations.push("empty curve or non-finite control point".into());
+        return finish(false, None, start_ok, bids_match, false, violations);
+    }
+    let rep = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        verify_trajectory(scenario, r.id, &curves, &visits)
+    }));
+    match rep {
+        Ok(rep) => finish(
+            true,
+            Some(rep),
+            start_ok,
+            bids_match,
+            legs_consistent,
+            violations,
+        ),
+        Err(_) => {
+            violations.push("the verifier panicked (stgcs::verify not available?)".into());
+            finish(
+                false,
+                None,
+                start_ok,
+                bids_match,
+                legs_consistent,
+                violations,
+            )
+        }
+    }
+}
+
+fn finish(
+    ran: bool,
+    rep: Option<VerifyReport>,
+    start_ok: bool,
+    bids_match: bool,
+    legs_consistent: bool,
+    mut violations: Vec<String>,
+) -> AgentVerification {
+    let rep = rep.unwrap_or(VerifyReport {
+        collision_free: false,
+        speed_ok: false,
+        in_bounds: false,
+        horizon_ok: false,
+        rendezvous_ok: false,
+        min_clearance_m: f64::NAN,
+        max_speed_seen: f64::NAN,
+        violations: vec![],
+    });
+    violations.extend(rep.violations.iter().cloned());
+    violations.truncate(MAX_VIOLATIONS);
+    AgentVerification {
+        ok: ran && rep.ok() && start_ok && bids_match && legs_consistent,
+        collision_free: rep.collision_free,
+        speed_ok: rep.speed_ok,
+        in_bounds: rep.in_bounds,
+        horizon_ok: rep.horizon_ok,
+        rendezvous_ok: rep.rendezvous_ok,
+        start_ok,
+        bids_match,
+        legs_consistent,
+        min_clearance_m: Some(rep.min_clearance_m).filter(|c| c.is_finite()),
+        max_speed_seen: if rep.max_speed_seen.is_finite() {
+            rep.max_speed_seen
+        } else {
+            0.0
+        },
+        violations,
+    }
+}

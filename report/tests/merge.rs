@@ -1,0 +1,763 @@
+//! The merge logic on hand-written agent results: agreement, conflicts,
+//! kills, missing and bad files, verification of real (straight-line)
+//! trajectories, separation, the table, pictures and the CLI's errors.
+
+use agent::{AgentResult, AgentStatus, Counters, LegResult, TaskView};
+use report::{AgentFile, Outcome, RunInfo, Summary};
+use scenario::Scenario;
+use std::path::PathBuf;
+
+const SCENARIO: &str = r#"
+[mission]
+name = "fixture"
+horizon = 60.0
+seed = 7
+
+[world]
+min = [0.0, 0.0, 0.0]
+max = [200.0, 200.0, 50.0]
+
+[[world.obstacles]]
+name = "tower"
+kind = "building"
+min = [90.0, 90.0, 0.0]
+max = [110.0, 110.0, 40.0]
+
+[[world.moving_obstacles]]
+name = "truck"
+min = [0.0, 180.0, 0.0]
+max = [10.0, 190.0, 5.0]
+velocity = [5.0, 0.0, 0.0]
+
+[agent_defaults]
+max_speed = 10.0
+capacity = 2
+radius = 0.5
+
+[[agents]]
+name = "a0"
+start = [10.0, 10.0, 10.0]
+
+[[agents]]
+name = "a1"
+start = [190.0, 10.0, 10.0]
+
+[[agents]]
+name = "a2"
+start = [10.0, 150.0, 10.0]
+
+[[tasks]]
+name = "T0"
+position = [40.0, 10.0, 10.0]
+reward = 100.0
+
+[[tasks]]
+name = "T1"
+position = [190.0, 40.0, 10.0]
+reward = 100.0
+
+[[tasks]]
+name = "Mover"
+position = [10.0, 100.0, 10.0]
+velocity = [1.0, 0.0, 0.0]
+window = [0.0, 50.0]
+reward = 100.0
+"#;
+
+fn scenario() -> Scenario {
+    Scenario::from_toml(SCENARIO, "fixture.toml").expect("fixture scenario")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("cbba-report-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A straight leg from `from` (at time `t0`) to task `task` at 80 % of the
+/// speed limit; returns the leg and its arrival.
+fn straight_leg(s: &Scenario, from: [f64; 3], t0: f64, task: &str) -> LegResult {
+    let j = s.task_index(task).unwrap();
+    let t = &s.tasks[j];
+    let v = 0.8 * s.agents[0].max_speed;
+    // Meet p + u τ: solve |p + u τ - from| = v (τ - t0) by fixed point.
+    let mut tau = t0;
+    for _ in 0..200 {
+        let p = t.position_at(tau);
+        let d =
+            ((p[0] - from[0]).powi(2) + (p[1] - from[1]).powi(2) + (p[2] - from[2]).powi(2)).sqrt();
+        tau = t0 + d / v;
+    }
+    let p = t.position_at(tau);
+    LegResult {
+        task: task.into(),
+        depart: t0,
+        arrival: tau,
+        bid_arrival: tau,
+        cost: tau - t0,
+        lower_bound: tau - t0,
+        control_points: vec![vec![
+            [from[0], from[1], from[2], t0],
+            [p[0], p[1], p[2], tau],
+        ]],
+    }
+}
+
+/// Agent `id` with `path`, all agents agreeing on `winners`.
+fn result(s: &Scenario, id: usize, path: &[&str], winners: &[Option<usize>]) -> AgentResult {
+    let mut legs = Vec::new();
+    let (mut pos, mut t) = (s.agents[id].start, 0.0);
+    for task in path {
+        let leg = straight_leg(s, pos, t, task);
+        let last = *leg.control_points[0].last().unwrap();
+        pos = [last[0], last[1], last[2]];
+        t = leg.arrival;
+        legs.push(leg);
+    }
+    AgentResult {
+        id,
+        name: s.agents[id].name.clone(),
+        mission: s.mission.name.clone(),
+        mission_hash: format!("{:016x}", s.mission_hash()),
+        status: AgentStatus::Done,
+        bundle: path.iter().map(|p| p.to_string()).collect(),
+        path: path.iter().map(|p| p.to_string()).collect(),
+        arrivals: legs.iter().map(|l| l.arrival).collect(),
+        finish_time: t,
+        legs,
+        tasks: s
+            .tasks
+            .iter()
+            .zip(winners)
+            .map(|(task, w)| TaskView {
+                task: task.name.clone(),
+                winner: *w,
+                bid: if w.is_some() { 50.0 } else { 0.0 },
+            })
+            .collect(),
+        digest: format!(
+            "{:016x}",
+            winners
+                .iter()
+                .map(|w| w.map_or(9, |x| x as u64 + 1))
+                .fold(0, |a, b| a * 16 + b)
+        ),
+        dead: vec![],
+        unreachable: vec![],
+        counters: Counters {
+            messages_sent: 10 + id as u64,
+            messages_received: 20,
+            netem_dropped: 1,
+            gcs_solves: 3,
+            cache_hits: 4,
+            ..Counters::default()
+        },
+        converged_after_s: 1.0 + id as f64,
+        wall_time_s: 5.0,
+    }
+}
+
+const WINNERS: [Option<usize>; 3] = [Some(0), Some(1), Some(2)];
+
+fn good(s: &Scenario) -> Vec<AgentResult> {
+    vec![
+        result(s, 0, &["T0"], &WINNERS),
+        result(s, 1, &["T1"], &WINNERS),
+        result(s, 2, &["Mover"], &WINNERS),
+    ]
+}
+
+fn loaded(rs: Vec<AgentResult>) -> Vec<AgentFile> {
+    rs.into_iter()
+        .map(|r| AgentFile::Loaded(Box::new(r)))
+        .collect()
+}
+
+fn summarize(s: &Scenario, files: &[AgentFile], info: &RunInfo) -> Summary {
+    report::summarize(s, files, info).expect("summary")
+}
+
+#[test]
+fn agreeing_run_is_ok_and_verified() {
+    let s = scenario();
+    let sum = summarize(&s, &loaded(good(&s)), &RunInfo::default());
+    assert!(sum.ok, "{:?}", sum.problems);
+    assert!(sum.agreed && sum.conflict_free && sum.complete && sum.verification.ok);
+    assert_eq!((sum.completed, sum.total_tasks), (3, 3));
+    assert_eq!(sum.verification.trajectories, 3);
+    assert!(sum.verification.max_speed_seen <= 8.0 + 1e-6);
+    assert!(sum.verification.min_clearance_m.unwrap() > 0.5);
+    let latest = sum
+        .tasks
+        .iter()
+        .filter_map(|t| t.arrival)
+        .fold(0.0, f64::max);
+    assert_eq!(sum.mission_duration, latest);
+    assert_eq!(sum.tasks[2].winner, Some(2));
+    assert!(sum.tasks[2].moving);
+    assert_eq!(sum.messages_sent, 10 + 11 + 12);
+    assert_eq!(sum.convergence_time_s, Some(3.0));
+    assert!(sum.reason().is_none());
+    let sep = sum.separation.clone().expect("three agents");
+    assert!(sep.ok && sep.min_distance_m > 1.0);
+    // summary.json round-trips with the DESIGN §8 field names.
+    let v = serde_json::to_value(&sum).unwrap();
+    for k in [
+        "mission",
+        "agents",
+        "tasks",
+        "completed",
+        "total_tasks",
+        "mission_duration",
+        "agreed",
+        "conflict_free",
+        "verification",
+        "wall_time_s",
+    ] {
+        assert!(v.get(k).is_some(), "missing {k}");
+    }
+    for k in [
+        "id",
+        "name",
+        "bundle",
+        "path",
+        "arrivals",
+        "finish_time",
+        "messages_sent",
+        "messages_received",
+        "netem_dropped",
+        "gcs_solves",
+        "cache_hits",
+        "converged_after_s",
+        "status",
+    ] {
+        assert!(v["agents"][0].get(k).is_some(), "agents[].{k} missing");
+    }
+    for k in [
+        "collision_free",
+        "speed_ok",
+        "rendezvous_ok",
+        "min_clearance_m",
+    ] {
+        assert!(
+            v["verification"].get(k).is_some(),
+            "verification.{k} missing"
+        );
+    }
+    assert_eq!(v["agents"][0]["status"], "done");
+    let back: Summary = serde_json::from_value(v).unwrap();
+    assert_eq!(back, sum);
+}
+
+#[test]
+fn different_digests_are_a_disagreement() {
+    let s = scenario();
+    let mut rs = good(&s);
+    rs[1].digest = "00000000deadbeef".into();
+    let sum = summarize(&s, &loaded(rs), &RunInfo::default());
+    assert!(!sum.agreed && !sum.ok);
+    assert!(
+        sum.reason().unwrap().contains("disagreement"),
+        "{:?}",
+        sum.reason()
+    );
+}
+
+#[test]
+fn equal_digests_with_different_views_are_a_disagreement() {
+    let s = scenario();
+    let mut rs = good(&s);
+    rs[2].tasks[0].bid = 51.0;
+    let sum = summarize(&s, &loaded(rs), &RunInfo::default());
+    assert!(!sum.agreed);
+    assert!(sum
+        .problems
+        .iter()
+        .any(|p| p.contains("different task views")));
+}
+
+#[test]
+fn a_task_in_two_paths_is_a_conflict() {
+    let s = scenario();
+    let w = [Some(0), Some(1), Some(2)];
+    let rs = vec![
+        result(&s, 0, &["T0"], &w),
+        result(&s, 1, &["T1", "T0"], &w),
+        result(&s, 2, &["Mover"], &w),
+    ];
+    let sum = summarize(&s, &loaded(rs), &RunInfo::default());
+    assert!(!sum.conflict_free && !sum.ok);
+    assert!(
+        sum.problems
+            .iter()
+            .any(|p| p.contains("`T0` in the paths of agents 0 and 1")),
+        "{:?}",
+        sum.problems
+    );
+    assert!(sum
+        .problems
+        .iter()
+        .any(|p| p.contains("agreed winner is agent 0")));
+}
+
+#[test]
+fn a_won_task_missing_from_the_path_is_a_conflict() {
+    let s = scenario();
+    let rs = vec![
+        result(&s, 0, &[], &WINNERS),
+        result(&s, 1, &["T1"], &WINNERS),
+        result(&s, 2, &["Mover"], &WINNERS),
+    ];
+    let sum = summarize(&s, &loaded(rs), &RunInfo::default());
+    assert!(!sum.conflict_free);
+    assert!(sum
+        .problems
+        .iter()
+        .any(|p| p.contains("agent 0 won `T0` but it is not in its path")));
+}
+
+#[test]
+fn over_capacity_is_a_conflict() {
+    let s = scenario();
+    let w = [Some(0), Some(0), Some(0)];
+    let rs = vec![
+        result(&s, 0, &["T0", "T1", "Mover"], &w),
+        result(&s, 1, &[], &w),
+        result(&s, 2, &[], &w),
+    ];
+    let sum = summarize(&s, &loaded(rs), &RunInfo::default());
+    assert!(!sum.conflict_free);
+    assert!(sum.problems.iter().any(|p| p.contains("capacity 2")));
+}
+
+#[test]
+fn killed_agent_is_marked_and_its_task_reassigned() {
+    let s = scenario();
+    let w = [Some(0), Some(1), Some(0)];
+    let files = vec![
+        AgentFile::Loaded(Box::new(result(&s, 0, &["T0", "Mover"], &w))),
+        AgentFile::Loaded(Box::new(result(&s, 1, &["T1"], &w))),
+        AgentFile::Missing(PathBuf::from("agent-2.json")),
+    ];
+    let info = RunInfo {
+        killed: [2].into(),
+        ..RunInfo::default()
+    };
+    let sum = summarize(&s, &files, &info);
+    assert!(sum.ok, "{:?}", sum.problems);
+    assert_eq!(sum.agents[2].status, Outcome::Killed);
+    assert_eq!(sum.killed, vec![2]);
+    assert_eq!(sum.tasks[2].winner, Some(0));
+    assert_eq!(sum.completed, 3);
+    let v = serde_json::to_value(&sum).unwrap();
+    assert_eq!(v["agents"][2]["status"], "killed");
+}
+
+#[test]
+fn a_task_still_held_by_a_killed_agent_is_incomplete() {
+    let s = scenario();
+    let files = vec![
+        AgentFile::Loaded(Box::new(result(&s, 0, &["T0"], &WINNERS))),
+        AgentFile::Loaded(Box::new(result(&s, 1, &["T1"], &WINNERS))),
+        AgentFile::Missing(PathBuf::from("agent-2.json")),
+    ];
+    let info = RunInfo {
+        killed: [2].into(),
+        ..RunInfo::default()
+    };
+    let sum = summarize(&s, &files, &info);
+    assert!(!sum.complete && !sum.ok);
+    assert!(sum
+        .reason()
+        .unwrap()
+        .contains("still assigned to killed agent 2"));
+}
+
+#[test]
+fn unassigned_task_fails_only_with_spare_capacity() {
+    let s = scenario();
+    let w = [Some(0), Some(1), None];
+    let rs = vec![
+        result(&s, 0, &["T0"], &w),
+        result(&s, 1, &["T1"], &w),
+        result(&s, 2, &[], &w),
+    ];
+    let sum = summarize(&s, &loaded(rs), &RunInfo::default());
+    assert!(!sum.complete);
+    assert!(sum.reason().unwrap().contains("Mover unassigned"));
+
+    // Two survivors, both full (capacity 1): a shortfall is only a note.
+    let text = SCENARIO.replace("capacity = 2", "capacity = 1");
+    let s1 = Scenario::from_toml(&text, "fixture.toml").unwrap();
+    let w1 = [Some(0), Some(1), None];
+    let files = vec![
+        AgentFile::Loaded(Box::new(result(&s1, 0, &["T0"], &w1))),
+        AgentFile::Loaded(Box::new(result(&s1, 1, &["T1"], &w1))),
+        AgentFile::Missing(PathBuf::from("x")),
+    ];
+    let info = RunInfo {
+        killed: [2].into(),
+        ..RunInfo::default()
+    };
+    let sum = summarize(&s1, &files, &info);
+    assert!(sum.complete && sum.ok, "{:?}", sum.problems);
+    assert!(sum.notes.iter().any(|n| n.contains("capacity-limited")));
+}
+
+#[test]
+fn missing_and_bad_files_are_named() {
+    let s = scenario();
+    let dir = tmp("missing");
+    let rs = good(&s);
+    std::fs::write(
+        dir.join("agent-0.json"),
+        serde_json::to_vec(&rs[0]).unwrap(),
+    )
+    .unwrap();
+    std::fs::write(dir.join("agent-1.json"), b"{ not json").unwrap();
+    let info = RunInfo {
+        exit_codes: [(2, 3)].into(),
+        ..RunInfo::default()
+    };
+    let sum = report::summarize_dir(&s, &dir, &info).unwrap();
+    assert!(!sum.ok);
+    assert_eq!(sum.agents[1].status, Outcome::Unreadable);
+    assert_eq!(sum.agents[2].status, Outcome::Missing);
+    assert_eq!(sum.agents[2].exit_code, Some(3));
+    let reason = sum.reason().unwrap();
+    assert!(
+        reason.contains("agent-1.json") && reason.contains("not an agent result"),
+        "{reason}"
+    );
+    let p2 = sum
+        .problems
+        .iter()
+        .find(|p| p.starts_with("agent 2"))
+        .unwrap();
+    assert!(
+        p2.contains("no result file") && p2.contains("agent-2.json") && p2.contains("exit code 3"),
+        "{p2}"
+    );
+    assert!(!sum.agreed);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_file_of_another_mission_is_refused() {
+    let s = scenario();
+    let dir = tmp("other");
+    let mut r = good(&s).remove(0);
+    r.mission_hash = "0123456789abcdef".into();
+    std::fs::write(dir.join("agent-0.json"), serde_json::to_vec(&r).unwrap()).unwrap();
+    match report::read_agent_file(&s, &dir, 0) {
+        AgentFile::Unreadable { message, .. } => {
+            assert!(message.contains("another mission"), "{message}")
+        }
+        other => panic!("{other:?}"),
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn timeout_and_split_fail_the_run() {
+    let s = scenario();
+    let mut rs = good(&s);
+    rs[0].status = AgentStatus::Timeout;
+    rs[1].status = AgentStatus::Split;
+    rs[1].unreachable = vec![2];
+    let sum = summarize(&s, &loaded(rs), &RunInfo::default());
+    assert!(!sum.ok);
+    assert_eq!(sum.agents[0].status, Outcome::Timeout);
+    assert!(sum.problems.iter().any(|p| p.contains("status timeout")));
+    assert!(sum
+        .problems
+        .iter()
+        .any(|p| p.contains("split, agents [2] unreachable")));
+}
+
+#[test]
+fn verifier_catches_a_trajectory_through_a_building() {
+    let s = scenario();
+    // a0 flies straight from (10,10) through the tower to (190,190).
+    let text = SCENARIO.replace(
+        "position = [40.0, 10.0, 10.0]",
+        "position = [190.0, 190.0, 10.0]",
+    );
+    let s2 = Scenario::from_toml(&text, "fixture.toml").unwrap();
+    let rs = vec![
+        result(&s2, 0, &["T0"], &WINNERS),
+        result(&s2, 1, &["T1"], &WINNERS),
+        result(&s2, 2, &["Mover"], &WINNERS),
+    ];
+    let sum = summarize(&s2, &loaded(rs), &RunInfo::default());
+    assert!(!sum.verification.ok && !sum.verification.collision_free && !sum.ok);
+    assert!(
+        sum.reason()
+            .unwrap()
+            .contains("verification failed for agent 0"),
+        "{:?}",
+        sum.reason()
+    );
+    let _ = s;
+}
+
+#[test]
+fn verifier_catches_speeding_a_wrong_start_and_a_bid_mismatch() {
+    let s = scenario();
+    let mut rs = good(&s);
+    // Speeding: arrive at T0 in a tenth of the time.
+    let leg = &mut rs[0].legs[0];
+    leg.arrival /= 10.0;
+    leg.bid_arrival = leg.arrival;
+    leg.control_points[0][1][3] = leg.arrival;
+    rs[0].arrivals[0] = leg.arrival;
+    // Wrong start and a bid that differs from the commit.
+    rs[1].legs[0].control_points[0][0][0] += 5.0;
+    rs[2].legs[0].bid_arrival += 0.5;
+    let sum = summarize(&s, &loaded(rs), &RunInfo::default());
+    assert!(!sum.verification.speed_ok);
+    assert!(!sum.verification.start_ok);
+    assert!(!sum.verification.bids_match);
+    assert!(!sum.agents[0].verification.as_ref().unwrap().ok);
+    assert!(!sum.ok);
+}
+
+#[test]
+fn separation_finds_the_closest_approach() {
+    use report::Trajectory;
+    // Two agents crossing head-on: closest (0 m) at t = 5.
+    let a = Trajectory {
+        agent: 0,
+        start: [0.0, 0.0, 0.0],
+        curves: vec![vec![[0.0, 0.0, 0.0, 0.0], [10.0, 0.0, 0.0, 10.0]]],
+    };
+    let b = Trajectory {
+        agent: 1,
+        start: [10.0, 0.0, 1.0],
+        curves: vec![vec![[10.0, 0.0, 1.0, 0.0], [0.0, 0.0, 1.0, 10.0]]],
+    };
+    let sep = report::min_separation(&[a.clone(), b], &[0.5, 0.5], 0.01).unwrap();
+    assert!((sep.min_distance_m - 1.0).abs() < 1e-3, "{sep:?}");
+    assert!((sep.time_s - 5.0).abs() < 0.02);
+    assert!(sep.ok);
+    // Hovering after the end, waiting before the start.
+    assert_eq!(a.position_at(20.0), [10.0, 0.0, 0.0]);
+    assert_eq!(a.position_at(-1.0), [0.0, 0.0, 0.0]);
+    let mid = a.position_at(2.5);
+    assert!((mid[0] - 2.5).abs() < 1e-9);
+    let still = Trajectory {
+        agent: 2,
+        start: [5.0, 0.2, 0.0],
+        curves: vec![],
+    };
+    let sep = report::min_separation(&[a, still], &[0.5, 0.5], 0.01).unwrap();
+    assert!(!sep.ok && sep.min_distance_m < 1.0);
+}
+
+#[test]
+fn table_pictures_and_summary_file() {
+    let s = scenario();
+    let dir = tmp("pictures");
+    for r in good(&s) {
+        std::fs::write(
+            dir.join(format!("agent-{}.json", r.id)),
+            serde_json::to_vec(&r).unwrap(),
+        )
+        .unwrap();
+    }
+    let sum = report::summarize_dir(&s, &dir, &RunInfo::default()).unwrap();
+    assert!(sum.ok, "{:?}", sum.problems);
+    let table = report::render_table(&sum);
+    assert!(table.contains("0 a0"), "{table}");
+    assert!(table.contains("T0 @ "));
+    assert!(table.contains("Mover (moving)"));
+    assert!(table.contains("tasks 3/3"));
+    assert!(table.contains("RESULT: OK"));
+    let path = report::write_summary(&dir, &sum).unwrap();
+    let back: Summary = serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap();
+    assert_eq!(back, sum);
+    let trajs = report::trajectories(&s, &dir, &sum);
+    assert_eq!(trajs.len(), 3);
+    let files = report::draw_all(&s, &sum, &trajs, &dir).unwrap();
+    assert_eq!(files.len(), 5);
+    for f in files {
+        let text = std::fs::read_to_string(&f).unwrap();
+        assert!(
+            text.starts_with("<svg") && text.contains("a0") && text.len() > 2000,
+            "{}",
+            f.display()
+        );
+    }
+    let top = std::fs::read_to_string(dir.join("top-view.svg")).unwrap();
+    assert!(top.contains("tower") && top.contains("truck") && top.contains("T1 [a1]"));
+    // CBBA_REPORT_KEEP=1 keeps the folder to look at the pictures.
+    if std::env::var_os("CBBA_REPORT_KEEP").is_none() {
+        let _ = std::fs::remove_dir_all(&dir);
+    } else {
+        eprintln!("kept {}", dir.display());
+    }
+}
+
+#[test]
+fn geometry_helpers() {
+    let hull = report::convex_hull(vec![
+        (0.0, 0.0),
+        (1.0, 0.0),
+        (1.0, 1.0),
+        (0.0, 1.0),
+        (0.5, 0.5),
+        (2.0, 0.5),
+    ]);
+    assert_eq!(hull.len(), 5);
+    assert!(!hull.contains(&(0.5, 0.5)));
+    let c = report::clip_rect(
+        vec![(-1.0, -1.0), (2.0, -1.0), (2.0, 2.0), (-1.0, 2.0)],
+        (0.0, 0.0),
+        (1.0, 1.0),
+    );
+    let area: f64 = (0..c.len())
+        .map(|i| {
+            let (p, q) = (c[i], c[(i + 1) % c.len()]);
+            p.0 * q.1 - q.0 * p.1
+        })
+        .sum::<f64>()
+        / 2.0;
+    assert!((area.abs() - 1.0).abs() < 1e-12, "{c:?}");
+    assert_eq!(
+        report::clip_segment((-1.0, 0.5), (2.0, 0.5), (0.0, 0.0), (1.0, 1.0)),
+        Some(((0.0, 0.5), (1.0, 0.5)))
+    );
+    assert_eq!(
+        report::clip_segment((-1.0, 2.0), (2.0, 2.0), (0.0, 0.0), (1.0, 1.0)),
+        None
+    );
+}
+
+#[test]
+fn sweep_rows_csv_and_plot() {
+    let s = scenario();
+    let root = tmp("sweep");
+    let ok_dir = root.join("loss0.1_delay50_seed2");
+    std::fs::create_dir_all(&ok_dir).unwrap();
+    let sum = summarize(&s, &loaded(good(&s)), &RunInfo::default());
+    report::write_summary(&ok_dir, &sum).unwrap();
+    let bad_dir = root.join("loss0.5_delay200_seed1");
+    std::fs::create_dir_all(&bad_dir).unwrap();
+    assert_eq!(
+        report::parse_run_name("loss0.3_delay0_seed4"),
+        Some((0.3, 0.0, 4))
+    );
+    assert_eq!(report::parse_run_name("run7"), None);
+    let rows = report::read_runs(&[bad_dir.clone(), ok_dir.clone()]).unwrap();
+    assert_eq!(rows.len(), 2);
+    assert_eq!(
+        (rows[0].loss, rows[0].delay_ms, rows[0].seed),
+        (0.1, 50.0, 2)
+    );
+    assert!(rows[0].converged && rows[0].agreed && rows[0].ok);
+    assert_eq!(rows[0].convergence_time_s, Some(3.0));
+    assert!(!rows[1].converged && rows[1].convergence_time_s.is_none());
+    assert!(rows[1].reason.contains("no summary.json"));
+    let csv = report::sweep_csv(&rows);
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines[0], report::CSV_HEADER);
+    assert!(
+        lines[1].starts_with("0.1,50,2,true,true,true,true,3.000,33,"),
+        "{}",
+        lines[1]
+    );
+    assert!(lines[2].starts_with("0.5,200,1,false,"));
+    let svg = root.join("sweep.svg");
+    report::plot_sweep(&rows, &svg, "test").unwrap();
+    assert!(std::fs::read_to_string(&svg)
+        .unwrap()
+        .contains("did not converge"));
+    assert!(report::read_runs(&[root.join("nonsense")]).is_err());
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+fn cli(args: &[&str]) -> (i32, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_cbba-report"))
+        .args(args)
+        .output()
+        .expect("run cbba-report");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn cli_errors_are_one_line_exit_2_and_failures_exit_1() {
+    let dir = tmp("cli");
+    let cfg = dir.join("fixture.toml");
+    std::fs::write(&cfg, SCENARIO).unwrap();
+    let cfg_s = cfg.to_str().unwrap();
+    let missing = dir.join("nope");
+    let (code, _, err) = cli(&[
+        "mission",
+        "--config",
+        cfg_s,
+        "--out",
+        missing.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("no such folder"));
+    let (code, _, err) = cli(&[
+        "mission",
+        "--config",
+        "/nonexistent.toml",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("/nonexistent.toml"), "{err}");
+    // An empty run folder: the mission fails, with the reason on one line.
+    let run = dir.join("run");
+    std::fs::create_dir_all(&run).unwrap();
+    let (code, out, err) = cli(&[
+        "mission",
+        "--config",
+        cfg_s,
+        "--out",
+        run.to_str().unwrap(),
+        "--no-pictures",
+    ]);
+    assert_eq!(code, 1, "{out}{err}");
+    assert!(
+        err.contains("FAILED: agent 0 (a0): no result file"),
+        "{err}"
+    );
+    assert!(run.join("summary.json").is_file());
+    // A good run.
+    let s = Scenario::load(&cfg).unwrap();
+    for r in good(&s) {
+        std::fs::write(
+            run.join(format!("agent-{}.json", r.id)),
+            serde_json::to_vec(&r).unwrap(),
+        )
+        .unwrap();
+    }
+    let (code, out, err) = cli(&["mission", "--config", cfg_s, "--out", run.to_str().unwrap()]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("RESULT: OK") && run.join("space-time-x.svg").is_file());
+    let (code, _, err) = cli(&[
+        "mission",
+        "--config",
+        cfg_s,
+        "--out",
+        run.to_str().unwrap(),
+        "--killed",
+        "9",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    let (code, out, _) = cli(&["free-ports", "3"]);
+    assert_eq!(code, 0);
+    let ports: Vec<u16> = out.lines().map(|l| l.parse().unwrap()).collect();
+    assert_eq!(ports.len(), 3);
+    assert!(ports[0] != ports[1] && ports[1] != ports[2] && ports[0] != ports[2]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
