@@ -306,6 +306,7 @@ impl Planner {
         let mut best: Option<(f64, Vec<usize>, Vec<Vec<[f64; 4]>>)> = None;
         let (mut relax_ms, mut round_ms, mut solve_ms) = (0.0, 0.0, 0.0);
         let mut trouble = false;
+        let mut troubled = 0;
         let mut next_cap = 0usize;
         let mut cap = caps[0];
         loop {
@@ -378,6 +379,16 @@ impl Planner {
                 // construction); at most 1.5x per step keeps graphs small.
                 cap = b.0.min(1.5 * cap);
                 continue;
+            }
+            // No solution at this cap. Infeasible: widen. Numerical trouble
+            // (a feasible relaxation that rounding could not turn into a
+            // path) is retried once at the next cap, not escalated further:
+            // bigger graphs are slower and no easier.
+            if leg.attempts.last().and_then(|a| a.status) == Some(PlanStatus::NumericalTrouble) {
+                troubled += 1;
+                if troubled > 1 {
+                    break;
+                }
             }
             next_cap += 1;
             if next_cap >= caps.len() {
