@@ -1,0 +1,103 @@
+//! The ST-GCS scorer on the paper's experiment 2: real Clarabel solves.
+
+use std::sync::Arc;
+
+use cbba::{AgentConfig, CbbaAgent, Scorer, StgcsScorer};
+use stgcs::{Departure, Target, WorldGraph};
+
+fn exp2() -> scenario::Scenario {
+    scenario::Scenario::load(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../configs/paper-exp2.toml"
+    ))
+    .unwrap()
+}
+
+fn scorer(s: &scenario::Scenario, agent: usize, graph: &Arc<WorldGraph>) -> StgcsScorer {
+    StgcsScorer::from_scenario(s, agent, graph.clone()).unwrap()
+}
+
+fn graph(s: &scenario::Scenario) -> Arc<WorldGraph> {
+    Arc::new(WorldGraph::build(s, s.agents[0].radius).unwrap())
+}
+
+const SW: usize = 0;
+const NW: usize = 1;
+const SE: usize = 3;
+const EASTBOUND: usize = 4;
+
+#[test]
+fn legs_are_cached_by_departure_and_middle_insertion_replans_only_later_legs() {
+    let s = exp2();
+    let g = graph(&s);
+    let mut sc = scorer(&s, 0, &g);
+    let p = sc.evaluate(&[SW, NW]);
+    assert!(p.feasible);
+    assert_eq!((sc.stats().solves, sc.stats().cache_hits), (2, 0));
+    // Same path again: all from the cache.
+    let again = sc.evaluate(&[SW, NW]);
+    assert_eq!(again, p);
+    assert_eq!((sc.stats().solves, sc.stats().cache_hits), (2, 2));
+    // Insert SE in the middle: start→SW is reused; SW→SE and SE→NW are new.
+    let mid = sc.evaluate(&[SW, SE, NW]);
+    assert!(mid.feasible);
+    assert_eq!((sc.stats().solves, sc.stats().cache_hits), (4, 3));
+    assert_eq!(mid.legs[0], p.legs[0]);
+    // Append to the original: only the last leg is new.
+    sc.evaluate(&[SW, NW, SE]);
+    assert_eq!((sc.stats().solves, sc.stats().cache_hits), (5, 5));
+    // Legs chain: each departs where and when the previous met its task.
+    for w in mid.legs.windows(2) {
+        assert_eq!(w[1].departure, w[0].next);
+        assert!(w[1].arrival_time > w[0].arrival_time);
+    }
+    // A leg the straight line cannot make is infeasible without a solve.
+    let late = Departure {
+        position: s.agents[0].start,
+        time: 50.0,
+    };
+    assert!(sc.leg(&late, EASTBOUND).is_none());
+    assert_eq!(sc.stats().solves, 5);
+    assert_eq!(sc.stats().pruned, 1);
+}
+
+#[test]
+fn committed_plans_come_from_the_cache_and_match_the_bids() {
+    let s = exp2();
+    let g = graph(&s);
+    let mut sc = scorer(&s, 0, &g);
+    let mut a = CbbaAgent::new(AgentConfig::from_scenario(&s, 0).unwrap()).unwrap();
+    assert!(a.build_bundle(&mut sc));
+    assert!(!a.bundle().is_empty() && a.bundle().len() <= 2);
+    for &j in a.bundle() {
+        assert!(a.y()[j] > 0.0 && a.y()[j] < s.tasks[j].reward);
+    }
+    let solves = sc.stats().solves;
+    let committed = a.committed(&mut sc);
+    assert!(committed.feasible);
+    let plans = sc.leg_plans(a.path()).unwrap();
+    assert_eq!(
+        sc.stats().solves,
+        solves,
+        "the committed path is all cached"
+    );
+    assert_eq!(plans.len(), a.path().len());
+    let mut curves = Vec::new();
+    let mut visits = Vec::new();
+    for ((plan, leg), &j) in plans.iter().zip(&committed.legs).zip(a.path()) {
+        assert_eq!(
+            plan.arrival_time, leg.arrival_time,
+            "bid arrival = trajectory arrival"
+        );
+        assert_eq!(plan.cost, leg.cost);
+        let first = plan.control_points[0][0];
+        assert_eq!([first[0], first[1], first[2], first[3]], {
+            let d = leg.departure;
+            [d.position[0], d.position[1], d.position[2], d.time]
+        });
+        curves.extend(plan.control_points.iter().cloned());
+        visits.push((Target::from_task(&s.tasks[j]), leg.arrival_time));
+    }
+    let report = stgcs::verify::verify_trajectory(&s, 0, &curves, &visits);
+    assert!(report.ok(), "{:?}", report.violations);
+}
