@@ -1,0 +1,572 @@
+//! Shortest paths in a graph of convex sets (GCS) over (x, y, z, t).
+//!
+//! **Problem** (`stgcs-problem/1`, see the spec): sets X_i = {x : A_i x ≤ b_i}
+//! ⊂ R⁴, directed edges, a source point, a target polytope (with
+//! equalities, e.g. s = p + v τ). A trajectory is a path of sets with one
+//! Bezier curve of degree d per set, control points inside the set,
+//! consecutive curves sharing their junction, the first point at the
+//! source, the last in the target; per curve ‖s_{i+1} − s_i‖ ≤ v_max Δτ_i,
+//! Δτ_i ≥ min_dt; cost Σ w_t Δτ + w_d Σ‖Δs‖ + w_s Σ‖Δ²s‖.
+//!
+//! **Solve.** (1) Prune sets not on any source→target walk and edges whose
+//! junction X_u ∩ X_v is empty. (2) One Clarabel SOCP: the convex relaxation
+//! of the shortest-path program in a vertex-centred perspective formulation
+//! (see `formulation`): flows φ_e ∈ [0, 1], conservation, in-flow ≤ 1,
+//! perspective junction points per edge and interior control points per
+//! set. Its optimum is `lower_bound`. (3) Rounding: the greedy max-flow path
+//! and then seeded random flow-weighted depth-first walks (ChaCha8 from
+//! `options.seed`), up to `rounding_paths` distinct paths in at most
+//! `rounding_trials` walks; each path's convex restriction (the same
+//! program with flows fixed to 1) is solved and the cheapest kept; `cost`
+//! is recomputed from its control points by the spec's definition.
+//!
+//! **Statuses.** Clarabel `Solved` is accepted. `AlmostSolved` for the
+//! relaxation: its flows still guide rounding (every candidate is re-solved
+//! exactly), but no bound is certified, so `lower_bound` is 0 (costs are
+//! non-negative). `AlmostSolved` for a restriction, and `NumericalError`,
+//! `InsufficientProgress`, `MaxIterations`, `MaxTime`: no solution.
+//! `PrimalInfeasible` (or no source→target walk at all) → `Infeasible`;
+//! a relaxation that fails numerically, or rounding that finds no feasible
+//! path, → `NumericalTrouble`. Single-threaded and seeded: same inputs,
+//! same bits.
+
+mod formulation;
+mod json;
+mod poly;
+mod rounding;
+mod socp;
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::time::Instant;
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::PlanStatus;
+use formulation::{build, curve_cost, Net, NetEdge, Params};
+use poly::{reduce, Poly};
+use socp::{Outcome, Tolerances};
+
+pub use json::{export_json, import_json, import_result, FORMAT};
+pub use socp::ModelSize;
+
+/// {x ∈ R⁴ : A x ≤ b}, bounded.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GcsSet {
+    #[serde(rename = "A")]
+    pub a: Vec<[f64; 4]>,
+    pub b: Vec<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GcsSource {
+    pub point: [f64; 4],
+    /// Sets the first curve may lie in.
+    pub sets: Vec<usize>,
+}
+
+/// Final point: A x ≤ b, A_eq x = b_eq.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GcsTarget {
+    #[serde(rename = "A")]
+    pub a: Vec<[f64; 4]>,
+    pub b: Vec<f64>,
+    #[serde(rename = "A_eq")]
+    pub a_eq: Vec<[f64; 4]>,
+    pub b_eq: Vec<f64>,
+    /// Sets the last curve may lie in.
+    pub sets: Vec<usize>,
+}
+
+/// Rounding controls. Defaults: 10 paths, 100 walks, seed 0.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GcsOptions {
+    pub rounding_paths: u32,
+    pub rounding_trials: u32,
+    pub seed: u64,
+}
+
+impl Default for GcsOptions {
+    fn default() -> Self {
+        GcsOptions {
+            rounding_paths: 10,
+            rounding_trials: 100,
+            seed: 0,
+        }
+    }
+}
+
+/// One leg's GCS problem, exactly the `stgcs-problem/1` fields.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GcsProblem {
+    /// Bezier degree d ≥ 1.
+    pub order: u32,
+    pub max_speed: f64,
+    pub min_dt: f64,
+    pub weights: scenario::Weights,
+    pub sets: Vec<GcsSet>,
+    /// Directed edges (u, v), serialised as [u, v].
+    pub edges: Vec<(usize, usize)>,
+    pub source: GcsSource,
+    pub target: GcsTarget,
+    pub options: GcsOptions,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GcsResult {
+    pub status: PlanStatus,
+    /// Spec cost of `control_points`; +inf unless solved (null in JSON).
+    #[serde(with = "json::inf_as_null_pos")]
+    pub cost: f64,
+    /// Relaxation optimum (valid lower bound); −inf when there is none.
+    #[serde(with = "json::inf_as_null_neg")]
+    pub lower_bound: f64,
+    /// Visited set indices.
+    pub path: Vec<usize>,
+    /// order + 1 points per visited set.
+    pub control_points: Vec<Vec<[f64; 4]>>,
+    pub solve_ms: f64,
+    pub relaxation_ms: f64,
+    pub rounding_ms: f64,
+    pub num_sets: usize,
+    pub num_edges: usize,
+}
+
+impl GcsProblem {
+    /// Checks shapes, indices and constants; the message names the field.
+    pub fn validate(&self) -> Result<(), String> {
+        let finite = |v: f64, what: &str| {
+            if v.is_finite() {
+                Ok(())
+            } else {
+                Err(format!("{what}: not finite ({v})"))
+            }
+        };
+        if self.order < 1 || self.order > 12 {
+            return Err(format!("order: must be in 1..=12, got {}", self.order));
+        }
+        if !(self.max_speed > 0.0 && self.max_speed.is_finite()) {
+            return Err(format!("max_speed: must be > 0, got {}", self.max_speed));
+        }
+        if !(self.min_dt >= 0.0 && self.min_dt.is_finite()) {
+            return Err(format!("min_dt: must be >= 0, got {}", self.min_dt));
+        }
+        let w = &self.weights;
+        for (name, v) in [
+            ("time", w.time),
+            ("distance", w.distance),
+            ("smooth", w.smooth),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err(format!("weights.{name}: must be >= 0, got {v}"));
+            }
+        }
+        let n = self.sets.len();
+        for (i, s) in self.sets.iter().enumerate() {
+            if s.a.len() != s.b.len() {
+                return Err(format!(
+                    "sets[{i}]: A has {} rows but b has {}",
+                    s.a.len(),
+                    s.b.len()
+                ));
+            }
+            for (r, row) in s.a.iter().enumerate() {
+                for v in row {
+                    finite(*v, &format!("sets[{i}].A[{r}]"))?;
+                }
+                finite(s.b[r], &format!("sets[{i}].b[{r}]"))?;
+            }
+        }
+        for (k, &(u, v)) in self.edges.iter().enumerate() {
+            if u >= n || v >= n {
+                return Err(format!("edges[{k}]: [{u}, {v}] out of range ({n} sets)"));
+            }
+        }
+        for v in self.source.point {
+            finite(v, "source.point")?;
+        }
+        for (name, list) in [
+            ("source.sets", &self.source.sets),
+            ("target.sets", &self.target.sets),
+        ] {
+            if let Some(&i) = list.iter().find(|&&i| i >= n) {
+                return Err(format!("{name}: index {i} out of range ({n} sets)"));
+            }
+        }
+        let t = &self.target;
+        if t.a.len() != t.b.len() {
+            return Err(format!(
+                "target: A has {} rows but b has {}",
+                t.a.len(),
+                t.b.len()
+            ));
+        }
+        if t.a_eq.len() != t.b_eq.len() {
+            return Err(format!(
+                "target: A_eq has {} rows but b_eq has {}",
+                t.a_eq.len(),
+                t.b_eq.len()
+            ));
+        }
+        for v in
+            t.a.iter()
+                .chain(&t.a_eq)
+                .flatten()
+                .chain(&t.b)
+                .chain(&t.b_eq)
+        {
+            finite(*v, "target")?;
+        }
+        Ok(())
+    }
+
+    fn params(&self) -> Params {
+        Params {
+            order: self.order as usize,
+            max_speed: self.max_speed,
+            min_dt: self.min_dt,
+            w_time: self.weights.time,
+            w_dist: self.weights.distance,
+            w_smooth: self.weights.smooth,
+        }
+    }
+}
+
+/// Source point tolerance: a source set must contain the point to this
+/// distance (m, s).
+const SOURCE_TOL: f64 = 1e-6;
+
+fn set_poly(s: &GcsSet) -> Option<Poly> {
+    let rows: Vec<_> = s.a.iter().copied().zip(s.b.iter().copied()).collect();
+    reduce(rows.iter(), std::iter::empty())
+}
+
+fn target_poly(t: &GcsTarget) -> Option<Poly> {
+    let ineq: Vec<_> = t.a.iter().copied().zip(t.b.iter().copied()).collect();
+    let eq: Vec<_> = t.a_eq.iter().copied().zip(t.b_eq.iter().copied()).collect();
+    reduce(ineq.iter(), eq.iter())
+}
+
+fn intersect(x: &Poly, y: &Poly) -> Option<Poly> {
+    reduce(x.ineq.iter().chain(&y.ineq), x.eq.iter().chain(&y.eq))
+}
+
+/// The pruned relaxation graph, or None when no source→target walk exists.
+fn relaxation_net(p: &GcsProblem) -> Option<Net> {
+    let n = p.sets.len();
+    let polys: Vec<Option<Poly>> = p.sets.iter().map(set_poly).collect();
+    let tpoly = target_poly(&p.target)?;
+    let src: BTreeSet<usize> = p
+        .source
+        .sets
+        .iter()
+        .copied()
+        .filter(|&i| {
+            polys[i]
+                .as_ref()
+                .is_some_and(|q| q.violation(&p.source.point) <= SOURCE_TOL)
+        })
+        .collect();
+    let tgt: BTreeMap<usize, Poly> = p
+        .target
+        .sets
+        .iter()
+        .filter_map(|&i| Some((i, intersect(polys[i].as_ref()?, &tpoly)?)))
+        .collect();
+    let mut edges: BTreeMap<(usize, usize), Poly> = BTreeMap::new();
+    for &(u, v) in &p.edges {
+        if u == v || edges.contains_key(&(u, v)) {
+            continue;
+        }
+        if let (Some(a), Some(b)) = (&polys[u], &polys[v]) {
+            if let Some(j) = intersect(a, b) {
+                edges.insert((u, v), j);
+            }
+        }
+    }
+    // Forward from the source, backward from the target.
+    let mut fwd = vec![false; n];
+    let mut bwd = vec![false; n];
+    let mut out: Vec<Vec<usize>> = vec![Vec::new(); n];
+    let mut inn: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for &(u, v) in edges.keys() {
+        out[u].push(v);
+        inn[v].push(u);
+    }
+    let mut stack: Vec<usize> = src.iter().copied().collect();
+    for &s in &stack {
+        fwd[s] = true;
+    }
+    while let Some(u) = stack.pop() {
+        for &v in &out[u] {
+            if !fwd[v] {
+                fwd[v] = true;
+                stack.push(v);
+            }
+        }
+    }
+    stack = tgt.keys().copied().collect();
+    for &s in &stack {
+        bwd[s] = true;
+    }
+    while let Some(u) = stack.pop() {
+        for &v in &inn[u] {
+            if !bwd[v] {
+                bwd[v] = true;
+                stack.push(v);
+            }
+        }
+    }
+    let keep: Vec<usize> = (0..n).filter(|&i| fwd[i] && bwd[i]).collect();
+    if keep.is_empty() {
+        return None;
+    }
+    let mut local = vec![usize::MAX; n];
+    for (k, &i) in keep.iter().enumerate() {
+        local[i] = k;
+    }
+    let sets = keep
+        .iter()
+        .map(|&i| polys[i].clone().unwrap_or_default())
+        .collect();
+    let edges = edges
+        .into_iter()
+        .filter(|((u, v), _)| local[*u] != usize::MAX && local[*v] != usize::MAX)
+        .map(|((u, v), junction)| NetEdge {
+            u: local[u],
+            v: local[v],
+            junction,
+        })
+        .collect();
+    let sources = src
+        .iter()
+        .filter(|&&i| local[i] != usize::MAX)
+        .map(|&i| local[i])
+        .collect();
+    let targets = tgt
+        .into_iter()
+        .filter(|(i, _)| local[*i] != usize::MAX)
+        .map(|(i, q)| (local[i], q))
+        .collect();
+    Some(Net {
+        sets,
+        ids: keep,
+        edges,
+        sources,
+        targets,
+        source_point: p.source.point,
+    })
+}
+
+/// A path's restriction net; None if some junction is certainly empty or
+/// the path does not start at a source set / end at a target set.
+fn path_net(p: &GcsProblem, path: &[usize], cache: Option<&Net>) -> Option<Net> {
+    let n = p.sets.len();
+    if path.is_empty() || path.iter().any(|&i| i >= n) {
+        return None;
+    }
+    if !p.source.sets.contains(&path[0]) || !p.target.sets.contains(path.last()?) {
+        return None;
+    }
+    let sets: Vec<Poly> = path
+        .iter()
+        .map(|&i| set_poly(&p.sets[i]))
+        .collect::<Option<_>>()?;
+    if sets[0].violation(&p.source.point) > SOURCE_TOL {
+        return None;
+    }
+    let mut edges = Vec::with_capacity(path.len() - 1);
+    for k in 0..path.len() - 1 {
+        let cached = cache.and_then(|net| {
+            let (a, b) = (
+                net.ids.binary_search(&path[k]).ok()?,
+                net.ids.binary_search(&path[k + 1]).ok()?,
+            );
+            net.edges
+                .iter()
+                .find(|e| e.u == a && e.v == b)
+                .map(|e| e.junction.clone())
+        });
+        let junction = match cached {
+            Some(j) => j,
+            None => intersect(&sets[k], &sets[k + 1])?,
+        };
+        edges.push(NetEdge {
+            u: k,
+            v: k + 1,
+            junction,
+        });
+    }
+    let last = intersect(sets.last()?, &target_poly(&p.target)?)?;
+    Some(Net {
+        targets: vec![(path.len() - 1, last)],
+        sets,
+        ids: path.to_vec(),
+        edges,
+        sources: vec![0],
+        source_point: p.source.point,
+    })
+}
+
+const RELAX_TOL: Tolerances = Tolerances {
+    gap: 1e-7,
+    feas: 1e-8,
+};
+const RESTRICT_TOL: Tolerances = Tolerances {
+    gap: 1e-8,
+    feas: 1e-8,
+};
+
+/// (cost, control points) of a restriction net, or None.
+fn restrict(p: &GcsProblem, net: &Net) -> Option<(f64, Vec<Vec<[f64; 4]>>)> {
+    let params = p.params();
+    let built = build(net, &params, false);
+    let sol = built.model.solve(RESTRICT_TOL);
+    if sol.outcome != Outcome::Solved {
+        return None;
+    }
+    let curves: Vec<Vec<[f64; 4]>> = built
+        .points
+        .iter()
+        .map(|c| {
+            c.iter()
+                .map(|pt| std::array::from_fn(|j| pt[j].eval(&sol.x)))
+                .collect()
+        })
+        .collect();
+    let cost = curves.iter().map(|c| curve_cost(&params, c)).sum();
+    Some((cost, curves))
+}
+
+/// Solves one path's convex restriction: `path` are set indices, starting
+/// in a source set and ending in a target set (consecutive sets need not
+/// be listed as an edge; their junction is constrained to both). Returns
+/// the spec cost and the control points, or None if infeasible or not
+/// solved to full accuracy.
+pub fn solve_restriction(p: &GcsProblem, path: &[usize]) -> Option<(f64, Vec<Vec<[f64; 4]>>)> {
+    p.validate().ok()?;
+    restrict(p, &path_net(p, path, None)?)
+}
+
+/// Size of the relaxation SOCP after pruning (None: no source→target walk
+/// or invalid problem).
+pub fn relaxation_size(p: &GcsProblem) -> Option<ModelSize> {
+    p.validate().ok()?;
+    let net = relaxation_net(p)?;
+    Some(build(&net, &p.params(), true).model.size())
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+/// Relaxation, rounding, best restriction (see the module docs).
+pub fn solve(p: &GcsProblem) -> GcsResult {
+    let t0 = Instant::now();
+    let mut r = GcsResult {
+        status: PlanStatus::Infeasible,
+        cost: f64::INFINITY,
+        lower_bound: f64::NEG_INFINITY,
+        path: Vec::new(),
+        control_points: Vec::new(),
+        solve_ms: 0.0,
+        relaxation_ms: 0.0,
+        rounding_ms: 0.0,
+        num_sets: p.sets.len(),
+        num_edges: p.edges.len(),
+    };
+    // Malformed problems cannot be solved; they are reported infeasible
+    // rather than panicking (import_json/validate name the field).
+    let net = match p.validate().ok().and_then(|_| relaxation_net(p)) {
+        Some(net) => net,
+        None => {
+            r.solve_ms = ms(t0);
+            return r;
+        }
+    };
+    let t1 = Instant::now();
+    let built = build(&net, &p.params(), true);
+    let sol = built.model.solve(RELAX_TOL);
+    r.relaxation_ms = ms(t1);
+    match sol.outcome {
+        Outcome::Solved => r.lower_bound = sol.cost_primal.min(sol.cost_dual),
+        Outcome::Almost => r.lower_bound = 0.0,
+        Outcome::Infeasible => {
+            r.solve_ms = ms(t0);
+            return r;
+        }
+        Outcome::Failed => {
+            r.status = PlanStatus::NumericalTrouble;
+            r.solve_ms = ms(t0);
+            return r;
+        }
+    }
+    let t2 = Instant::now();
+    let x = &sol.x;
+    let nv = net.sets.len();
+    let mut fg = rounding::FlowGraph {
+        out: vec![Vec::new(); nv],
+        to_target: vec![None; nv],
+        sources: net
+            .sources
+            .iter()
+            .zip(&built.flow_source)
+            .map(|(&v, f)| (v, f.eval(x)))
+            .collect(),
+    };
+    for (e, f) in net.edges.iter().zip(&built.flow_edge) {
+        fg.out[e.u].push((e.v, f.eval(x)));
+    }
+    for ((v, _), f) in net.targets.iter().zip(&built.flow_target) {
+        fg.to_target[*v] = Some(f.eval(x));
+    }
+    let want = p.options.rounding_paths.max(1) as usize;
+    let mut paths: Vec<Vec<usize>> = Vec::new();
+    let mut seen: BTreeSet<Vec<usize>> = BTreeSet::new();
+    if let Some(g) = rounding::walk(&fg, None) {
+        seen.insert(g.clone());
+        paths.push(g);
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(p.options.seed);
+    for _ in 0..p.options.rounding_trials {
+        if paths.len() >= want {
+            break;
+        }
+        if let Some(w) = rounding::walk(&fg, Some(&mut rng)) {
+            if seen.insert(w.clone()) {
+                paths.push(w);
+            }
+        }
+    }
+    let mut best: Option<(f64, Vec<usize>, Vec<Vec<[f64; 4]>>)> = None;
+    for local in &paths {
+        let global: Vec<usize> = local.iter().map(|&v| net.ids[v]).collect();
+        let Some(pn) = path_net(p, &global, Some(&net)) else {
+            continue;
+        };
+        if let Some((c, pts)) = restrict(p, &pn) {
+            if best.as_ref().is_none_or(|b| c < b.0) {
+                best = Some((c, global, pts));
+            }
+        }
+    }
+    r.rounding_ms = ms(t2);
+    match best {
+        Some((c, path, pts)) => {
+            r.status = PlanStatus::Solved;
+            r.cost = c;
+            r.path = path;
+            r.control_points = pts;
+        }
+        None => r.status = PlanStatus::NumericalTrouble,
+    }
+    r.solve_ms = ms(t0);
+    r
+}
