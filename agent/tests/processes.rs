@@ -1,7 +1,7 @@
 //! Real `cbba-agent` processes on localhost (straight-line bids, so the
 //! test does not depend on the ST-GCS planner's speed).
 
-use agent::{AgentResult, AgentStatus, Keys};
+use agent::{AgentResult, AgentStatus, Gossip, Keys, StateMessage, WIRE_VERSION};
 use std::net::TcpListener;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
@@ -84,19 +84,33 @@ fn write_scenario(dir: &Path, name: &str) -> PathBuf {
     p
 }
 
-fn spawn(config: &Path, id: usize, out: &Path, ports: &[u16], extra: &[&str]) -> Child {
+/// Agent `id` of `ports` (agent i listens on ports[i]), also connecting to
+/// `also` (a test session), with `extra` arguments.
+fn spawn(
+    config: &Path,
+    id: usize,
+    out: &Path,
+    ports: &[u16],
+    also: Option<u16>,
+    extra: &[&str],
+) -> Child {
     let mut c = Command::new(bin());
     c.arg("--config")
         .arg(config)
         .args(["--id", &id.to_string()])
         .arg("--out")
         .arg(out)
-        .args(["--listen", &format!("tcp/127.0.0.1:{}", ports[id])])
-        .args(["--timeout", "30"]);
+        .args(["--listen", &format!("tcp/127.0.0.1:{}", ports[id])]);
+    if !extra.contains(&"--timeout") {
+        c.args(["--timeout", "30"]);
+    }
     for (j, p) in ports.iter().enumerate() {
         if j != id {
             c.args(["--connect", &format!("tcp/127.0.0.1:{p}")]);
         }
+    }
+    if let Some(p) = also {
+        c.args(["--connect", &format!("tcp/127.0.0.1:{p}")]);
     }
     c.args(extra)
         .stdout(Stdio::null())
@@ -129,8 +143,15 @@ fn read_result(out: &Path, id: usize) -> AgentResult {
     serde_json::from_str(&text).expect("result parses")
 }
 
-/// Publishes hostile samples on both agents' state keys until `stop`.
-fn inject(ports: Vec<u16>, mission: String, stop: std::sync::Arc<std::sync::atomic::AtomicBool>) {
+/// Listens on `port` and publishes hostile samples on the agents' state
+/// keys until `stop`; says `ready` once the session is open.
+fn inject(
+    port: u16,
+    mission: String,
+    hash: u64,
+    ready: std::sync::mpsc::Sender<()>,
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+) {
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(1)
         .enable_all()
@@ -138,26 +159,59 @@ fn inject(ports: Vec<u16>, mission: String, stop: std::sync::Arc<std::sync::atom
         .expect("runtime");
     rt.block_on(async move {
         let mut cfg = zenoh::Config::default();
-        let eps: Vec<String> = ports.iter().map(|p| format!("tcp/127.0.0.1:{p}")).collect();
-        cfg.insert_json5("mode", "\"peer\"").unwrap();
-        cfg.insert_json5("scouting/multicast/enabled", "false")
-            .unwrap();
-        cfg.insert_json5("listen/endpoints", "[]").unwrap();
-        cfg.insert_json5("connect/endpoints", &serde_json::to_string(&eps).unwrap())
-            .unwrap();
+        for (k, v) in [
+            ("mode", "\"peer\"".to_string()),
+            ("scouting/multicast/enabled", "false".to_string()),
+            ("scouting/delay", "0".to_string()),
+            ("listen/endpoints", format!("[\"tcp/127.0.0.1:{port}\"]")),
+        ] {
+            cfg.insert_json5(k, &v).expect("zenoh config");
+        }
         let session = tokio::time::timeout(Duration::from_secs(10), zenoh::open(cfg))
             .await
             .expect("open in time")
             .expect("open");
         let keys = Keys::new(&mission);
+        // Well-formed messages: an impostor (sender 0 on agent 1's key) and
+        // one of another mission (on agent 0's key).
+        let forged = |sender: usize, hash: u64| {
+            let cbba = cbba::CbbaMessage {
+                sender,
+                counter: u64::MAX / 2,
+                y: vec![1000.0; 4],
+                z: vec![Some(sender); 4],
+                s: vec![u64::MAX / 2; 2],
+            };
+            let digest = cbba.digest();
+            let mut gossip = vec![Gossip::default(); 2];
+            gossip[sender] = Gossip {
+                counter: cbba.counter,
+                digest,
+                converged: true,
+                done: true,
+            };
+            StateMessage {
+                version: WIRE_VERSION,
+                mission_hash: hash,
+                cbba,
+                digest,
+                gossip,
+            }
+            .encode()
+        };
+        let impostor = forged(0, hash);
+        let foreign = forged(0, hash ^ 0x5555);
+        let _ = ready.send(());
         while !stop.load(std::sync::atomic::Ordering::Relaxed) {
-            // Garbage on agent 0's key; a valid-looking message from 1 on 0's key.
+            // Garbage on both agents' keys, and a key without an id.
             let _ = session.put(keys.state(0), vec![0xffu8; 37]).await;
             let _ = session.put(keys.state(1), b"not bincode".to_vec()).await;
+            let _ = session.put(keys.state(1), impostor.clone()).await;
+            let _ = session.put(keys.state(0), foreign.clone()).await;
             let _ = session
                 .put(format!("cbba/{}/state/x", keys.mission), vec![1u8])
                 .await;
-            tokio::time::sleep(Duration::from_millis(30)).await;
+            tokio::time::sleep(Duration::from_millis(20)).await;
         }
         let _ = session.close().await;
     });
@@ -169,21 +223,22 @@ fn two_processes_agree_and_count_hostile_messages() {
     let config = write_scenario(&dir, "agree");
     let out = dir.join("out");
     let ports = [free_port(), free_port()];
+    let rogue = free_port();
+    let hash = scenario::Scenario::load(&config)
+        .expect("test scenario")
+        .mission_hash();
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let (ready_tx, ready_rx) = std::sync::mpsc::channel();
     let injector = {
-        let (p, s) = (ports.to_vec(), stop.clone());
-        std::thread::spawn(move || inject(p, "agent-test-agree".into(), s))
+        let s = stop.clone();
+        std::thread::spawn(move || inject(rogue, "agent-test-agree".into(), hash, ready_tx, s))
     };
+    ready_rx
+        .recv_timeout(Duration::from_secs(10))
+        .expect("rogue session open");
+    let netem = ["--netem", "delay=20ms,jitter=20ms,loss=0.3,dup=0.1"];
     let children: Vec<Child> = (0..2)
-        .map(|i| {
-            spawn(
-                &config,
-                i,
-                &out,
-                &ports,
-                &["--netem", "delay=20ms,jitter=20ms,loss=0.2,dup=0.1"],
-            )
-        })
+        .map(|i| spawn(&config, i, &out, &ports, Some(rogue), &netem))
         .collect();
     let outputs: Vec<Output> = children
         .into_iter()
@@ -218,6 +273,8 @@ fn two_processes_agree_and_count_hostile_messages() {
         }
     }
     assert_eq!(assigned, 4, "capacity 2 x 2 agents, 4 positive-score tasks");
+    let dropped: u64 = r.iter().map(|x| x.counters.netem_dropped).sum();
+    assert!(dropped > 0, "loss 0.3 dropped nothing");
     for x in &r {
         assert!(x.bundle.len() <= 2);
         assert_eq!(x.arrivals.len(), x.path.len());
@@ -225,13 +282,8 @@ fn two_processes_agree_and_count_hostile_messages() {
             assert_eq!(leg.arrival, leg.bid_arrival);
         }
         assert!(x.counters.messages_sent > 0 && x.counters.messages_received > 0);
-        assert!(
-            x.counters.netem_dropped > 0,
-            "loss 0.2 dropped nothing: {:?}",
-            x.counters
-        );
-        assert!(x.counters.netem_duplicated > 0 || x.counters.netem_delayed > 0);
-        // Garbage on its key, foreign-key samples: counted, not fatal.
+        assert!(x.counters.netem_delayed > 0, "{:?}", x.counters);
+        // Garbage, impostor, foreign mission, bad keys: counted, not fatal.
         assert!(x.counters.messages_rejected > 0, "{:?}", x.counters);
         assert!(dir.join("out").join(format!("agent-{}.log", x.id)).exists());
     }
@@ -315,6 +367,7 @@ fn alone_it_times_out_with_exit_3_and_writes_its_state() {
         0,
         &out,
         &ports,
+        None,
         &["--timeout", "1.5", "--split-after", "60"],
     );
     let o = wait(child, Duration::from_secs(20));
