@@ -18,14 +18,22 @@
 //!
 //! `cbba-agent` belongs to another package, so `CARGO_BIN_EXE_*` is not
 //! available. [`agent_binary`] runs, once per test process,
-//! `$CARGO build --release -p agent --bin cbba-agent --manifest-path
-//! <workspace>/Cargo.toml` and returns `<target>/release/cbba-agent`
-//! (`CARGO_TARGET_DIR` respected). Verified: a nested build inside a running
-//! `cargo test` does not deadlock, because cargo releases the build lock
-//! before it runs test binaries. Always building (instead of trusting a
-//! binary lying in `target/`) means a test never runs a stale agent; when it
-//! is up to date the build is a ~1 s no-op. `CBBA_AGENT_BIN=/path` skips the
-//! build (for runs against an installed binary).
+//! `$CARGO test --workspace --release --no-run --message-format=json
+//! --manifest-path <workspace>/Cargo.toml` and takes the `cbba-agent`
+//! executable from cargo's artifact messages (so `CARGO_TARGET_DIR` and
+//! freshness are cargo's business, never a guess from `target/`). Why that
+//! command and not `cargo build -p agent`: it resolves features exactly as
+//! the README's `cargo test --workspace --release` does (tokio `test-util`,
+//! `cbba/sim`, ... come from other members' dev-dependencies), so under CI it
+//! is a no-op of a few seconds; `cargo build -p agent` resolves fewer
+//! features and would rebuild tokio, zenoh and everything above them.
+//! (`cbba-agent` is built there because `agent/tests` uses
+//! `CARGO_BIN_EXE_cbba-agent`; if that ever goes, the harness falls back to
+//! `cargo build --release -p agent --bin cbba-agent`.) Verified: a nested
+//! cargo inside a running `cargo test` does not deadlock; cargo releases the
+//! build-directory lock before it runs test binaries. Run alone (`cargo test
+//! -p coordinator-free-tests`), the first test pays for building the
+//! workspace's release tests once. `CBBA_AGENT_BIN=/path` skips all of it.
 //!
 //! # No hangs, no orphans
 //!
@@ -130,13 +138,33 @@ fn build_agent() -> std::result::Result<PathBuf, String> {
             Err(format!("CBBA_AGENT_BIN={} is not a file", p.display()))
         };
     }
-    let root = workspace_root();
-    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let t0 = Instant::now();
+    // Exactly the units of the README's `cargo test --workspace --release`
+    // (same feature unification, dev-dependencies included): a no-op there.
+    let ws = ["test", "--workspace", "--release", "--no-run"];
+    let bin = match cargo_artifact(&ws)? {
+        Some(b) => b,
+        // agent has no integration test that needs the binary: build it alone.
+        None => cargo_artifact(&["build", "--release", "-p", "agent", "--bin", "cbba-agent"])?
+            .ok_or_else(|| "cargo built no cbba-agent executable".to_string())?,
+    };
+    eprintln!(
+        "cfst: cbba-agent ready after {:.1} s: {}",
+        t0.elapsed().as_secs_f64(),
+        bin.display()
+    );
+    Ok(bin)
+}
+
+/// Runs `$CARGO <args> --message-format=json` on the workspace and returns
+/// the `cbba-agent` executable it produced (fresh or up to date), if any.
+fn cargo_artifact(args: &[&str]) -> std::result::Result<Option<PathBuf>, String> {
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let out = Command::new(&cargo)
-        .args(["build", "--release", "-p", "agent", "--bin", "cbba-agent"])
+        .args(args)
+        .arg("--message-format=json")
         .arg("--manifest-path")
-        .arg(root.join("Cargo.toml"))
+        .arg(workspace_root().join("Cargo.toml"))
         .stdin(Stdio::null())
         .output()
         .map_err(|e| format!("cannot run {}: {e}", Path::new(&cargo).display()))?;
@@ -144,21 +172,28 @@ fn build_agent() -> std::result::Result<PathBuf, String> {
         let err = String::from_utf8_lossy(&out.stderr);
         let tail: Vec<&str> = err.lines().rev().take(30).collect();
         return Err(format!(
-            "{}:\n{}",
+            "cargo {}: {}:\n{}",
+            args.join(" "),
             out.status,
             tail.into_iter().rev().collect::<Vec<_>>().join("\n")
         ));
     }
-    let bin = target_dir().join("release").join("cbba-agent");
-    if !bin.is_file() {
-        return Err(format!("built, but {} is missing", bin.display()));
+    let mut found = None;
+    for line in String::from_utf8_lossy(&out.stdout).lines() {
+        let Ok(v) = serde_json::from_str::<serde_json::Value>(line) else {
+            continue;
+        };
+        let is_bin = v["reason"] == "compiler-artifact"
+            && v["target"]["name"] == "cbba-agent"
+            && v["profile"]["test"] == false
+            && v["target"]["kind"]
+                .as_array()
+                .is_some_and(|k| k.iter().any(|x| x == "bin"));
+        if let (true, Some(exe)) = (is_bin, v["executable"].as_str()) {
+            found = Some(PathBuf::from(exe));
+        }
     }
-    eprintln!(
-        "cfst: cbba-agent ready after {:.1} s: {}",
-        t0.elapsed().as_secs_f64(),
-        bin.display()
-    );
-    Ok(bin)
+    Ok(found.filter(|p| p.is_file()))
 }
 
 /// `n` distinct TCP ports on 127.0.0.1 that were free a moment ago, never

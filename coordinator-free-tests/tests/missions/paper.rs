@@ -4,7 +4,7 @@ use super::common::*;
 
 #[test]
 fn paper_exp1_one_agent_three_rooftops() -> anyhow::Result<()> {
-    let (m, r) = run("paper-exp1", &config("paper-exp1.toml"), &[])?;
+    let (m, r) = run_within("paper-exp1", &config("paper-exp1.toml"), &[], PAPER_LIMIT)?;
     describe(&m, &r);
     assert_team(&m.scenario, &r, true);
     assert_eq!(r[0].path.len(), 3);
@@ -14,7 +14,7 @@ fn paper_exp1_one_agent_three_rooftops() -> anyhow::Result<()> {
 
 #[test]
 fn paper_exp2_three_agents_six_tasks() -> anyhow::Result<()> {
-    let (m, r) = run("paper-exp2", &config("paper-exp2.toml"), &[])?;
+    let (m, r) = run_within("paper-exp2", &config("paper-exp2.toml"), &[], PAPER_LIMIT)?;
     describe(&m, &r);
     assert_team(&m.scenario, &r, true);
     for a in &r {
