@@ -15,9 +15,23 @@ pub fn run(
     config: &Path,
     extra: &[&str],
 ) -> anyhow::Result<(Mission, Vec<AgentResult>)> {
+    run_within(name, config, extra, LIMIT)
+}
+
+/// Hard limit for the paper experiments (ST-GCS bids in the real worlds).
+pub const PAPER_LIMIT: Duration = Duration::from_secs(180);
+
+/// [`run`] with another hard limit (agents get `--timeout` just below it).
+pub fn run_within(
+    name: &str,
+    config: &Path,
+    extra: &[&str],
+    limit: Duration,
+) -> anyhow::Result<(Mission, Vec<AgentResult>)> {
     let mut m = Mission::start(name, config)?;
     m.extra_args = extra.iter().map(|s| s.to_string()).collect();
-    let r = m.run_to_end(LIMIT)?;
+    m.agent_timeout = (limit.as_secs_f64() - 10.0).max(5.0);
+    let r = m.run_to_end(limit)?;
     Ok((m, r))
 }
 
