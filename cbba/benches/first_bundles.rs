@@ -1,1 +1,87 @@
-fn main() {}
+//! First bundles of the three agents of paper-exp2 with ST-GCS bids (target:
+//! all three together under 1 s in release, thanks to the leg cache), and
+//! with straight-line bids for comparison. Prints medians over repeats;
+//! every repeat starts from empty caches. `cargo bench -p cbba`.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use cbba::{AgentConfig, CbbaAgent, Scorer, StgcsScorer, StraightLineScorer};
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    v[v.len() / 2]
+}
+
+fn main() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs/paper-exp2.toml");
+    let s = scenario::Scenario::load(path).expect("paper-exp2 loads");
+    let repeats: usize = std::env::var("CBBA_BENCH_REPEATS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(5);
+
+    let t = Instant::now();
+    let graph = Arc::new(stgcs::WorldGraph::build(&s, s.agents[0].radius).expect("world graph"));
+    println!(
+        "paper-exp2 world graph: {} sets, {} edges, built in {:.1} ms",
+        graph.num_sets(),
+        graph.num_edges(),
+        t.elapsed().as_secs_f64() * 1e3
+    );
+
+    let mut times = Vec::new();
+    let mut per_agent = vec![Vec::new(); s.agents.len()];
+    let mut last = Vec::new();
+    for _ in 0..repeats {
+        let t_all = Instant::now();
+        last.clear();
+        for id in 0..s.agents.len() {
+            let t = Instant::now();
+            let mut sc = StgcsScorer::from_scenario(&s, id, graph.clone()).expect("scorer");
+            let mut a = CbbaAgent::new(AgentConfig::from_scenario(&s, id).unwrap()).unwrap();
+            a.build_bundle(&mut sc);
+            per_agent[id].push(t.elapsed().as_secs_f64());
+            last.push((a, sc.stats()));
+        }
+        times.push(t_all.elapsed().as_secs_f64());
+    }
+    println!("stgcs bids, first bundles of all {} agents: median {:.3} s over {repeats} runs (target < 1 s)", s.agents.len(), median(times));
+    for (id, (a, st)) in last.iter().enumerate() {
+        let names: Vec<&str> = a
+            .bundle()
+            .iter()
+            .map(|&j| s.tasks[j].name.as_str())
+            .collect();
+        let bids: Vec<String> = a
+            .bundle()
+            .iter()
+            .map(|&j| format!("{:.2}", a.y()[j]))
+            .collect();
+        println!(
+            "  agent {id}: median {:.3} s, solves {}, cache hits {}, pruned {}, bundle {:?} bids {:?}",
+            median(per_agent[id].clone()),
+            st.solves,
+            st.cache_hits,
+            st.pruned,
+            names,
+            bids
+        );
+    }
+
+    let mut times = Vec::new();
+    for _ in 0..repeats.max(20) {
+        let t = Instant::now();
+        for id in 0..s.agents.len() {
+            let mut sc = StraightLineScorer::from_scenario(&s, id).unwrap();
+            let mut a = CbbaAgent::new(AgentConfig::from_scenario(&s, id).unwrap()).unwrap();
+            a.build_bundle(&mut sc);
+            std::hint::black_box(a.digest());
+        }
+        times.push(t.elapsed().as_secs_f64());
+    }
+    println!(
+        "straight-line bids, first bundles: median {:.1} µs",
+        median(times) * 1e6
+    );
+}

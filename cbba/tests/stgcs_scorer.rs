@@ -101,3 +101,64 @@ fn committed_plans_come_from_the_cache_and_match_the_bids() {
     let report = stgcs::verify::verify_trajectory(&s, 0, &curves, &visits);
     assert!(report.ok(), "{:?}", report.violations);
 }
+
+/// The whole allocation of paper-exp2 over the simulated network with
+/// ST-GCS bids: agreement, no conflicts, capacity, every task assigned (the
+/// paper reports 6/6), every committed trajectory verified.
+#[test]
+fn paper_exp2_distributed_allocation() {
+    use cbba::sim::{adjacency, SimConfig, SimNetwork, SimStatus};
+    let s = exp2();
+    let g = graph(&s);
+    let n = s.agents.len();
+    let agents = (0..n)
+        .map(|i| CbbaAgent::new(AgentConfig::from_scenario(&s, i).unwrap()).unwrap())
+        .collect();
+    let scorers = (0..n).map(|i| scorer(&s, i, &g)).collect();
+    let mut cfg = SimConfig::new(adjacency(&s.comms.topology, n).unwrap(), s.mission.seed);
+    cfg.loss = 0.2;
+    cfg.delay_max_ms = 80;
+    let mut net = SimNetwork::new(agents, scorers, cfg).unwrap();
+    let out = net.run();
+    assert_eq!(out.status, SimStatus::Quiet);
+    assert!(out.agreed, "{out:?}");
+    let z = net.agents[0].z().to_vec();
+    assert!(
+        z.iter().all(|w| w.is_some()),
+        "all six tasks assigned: {z:?}"
+    );
+    let mut paths = Vec::new();
+    for i in 0..n {
+        let (a, sc) = (&net.agents[i], &mut net.scorers[i]);
+        assert!(a.bundle().len() <= 2);
+        for &j in a.bundle() {
+            assert_eq!(z[j], Some(i));
+        }
+        let c = a.committed(sc);
+        assert!(c.feasible);
+        let plans = sc.leg_plans(a.path()).unwrap();
+        let curves: Vec<_> = plans
+            .iter()
+            .flat_map(|p| p.control_points.iter().cloned())
+            .collect();
+        let visits: Vec<_> = a
+            .path()
+            .iter()
+            .zip(&c.arrivals)
+            .map(|(&j, &t)| (Target::from_task(&s.tasks[j]), t))
+            .collect();
+        let rep = stgcs::verify::verify_trajectory(&s, i, &curves, &visits);
+        assert!(rep.ok(), "agent {i}: {:?}", rep.violations);
+        let names: Vec<&str> = a.path().iter().map(|&j| s.tasks[j].name.as_str()).collect();
+        println!(
+            "agent {i}: path {names:?} arrivals {:?} stats {:?}",
+            c.arrivals,
+            sc.stats()
+        );
+        paths.push(c);
+    }
+    println!(
+        "mission duration {:.2} s, sim {out:?}",
+        cbba::mission_duration(&paths)
+    );
+}
