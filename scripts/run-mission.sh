@@ -127,19 +127,22 @@ if command -v flock >/dev/null 2>&1; then
     flock -n 9 || die "$OUT: another run is using this folder (pick another --out)"
 fi
 rm -f "$OUT"/agent-*.json "$OUT"/.agent-*.json.tmp "$OUT"/agent-*.log "$OUT"/agent-*.stderr \
-      "$OUT"/agent-*.stdout "$OUT"/summary.json "$OUT"/*.svg
+      "$OUT"/agent-*.stdout "$OUT"/summary.json "$OUT"/*.svg "$OUT"/.killed-* "$OUT"/.pid-*
 
 mapfile -t PORTS < <("$REPORT" free-ports "$N") || true
 [ "${#PORTS[@]}" -eq "$N" ] || die "could not find $N free ports on 127.0.0.1"
 
 PIDS=()
+APIDS=()
 STATE=()
 CODE=()
 KILLED=()
+KILLERS=()
 cleanup() {
-    for p in "${PIDS[@]+"${PIDS[@]}"}"; do kill -TERM "$p" 2>/dev/null; done
+    for p in "${KILLERS[@]+"${KILLERS[@]}"}"; do kill "$p" 2>/dev/null; done
+    for p in "${APIDS[@]+"${APIDS[@]}"}"; do kill -TERM "$p" 2>/dev/null; done
     sleep 1
-    for p in "${PIDS[@]+"${PIDS[@]}"}"; do kill -KILL "$p" 2>/dev/null; done
+    for p in "${APIDS[@]+"${APIDS[@]}"}"; do kill -KILL "$p" 2>/dev/null; done
 }
 trap 'echo; echo "run-mission.sh: interrupted, stopping the agents" >&2; cleanup; exit 130' INT TERM
 
@@ -154,16 +157,46 @@ for ((i = 0; i < N; i++)); do
     for ((j = 0; j < N; j++)); do
         [ "$j" -eq "$i" ] || CONNECT+=(--connect "tcp/127.0.0.1:${PORTS[$j]}")
     done
-    "$AGENT" --config "$CONFIG" --id "$i" --out "$OUT" \
-        --listen "tcp/127.0.0.1:${PORTS[$i]}" "${CONNECT[@]+"${CONNECT[@]}"}" \
-        "${NETEM_ARGS[@]+"${NETEM_ARGS[@]}"}" --timeout "$TIMEOUT" \
-        "${AGENT_ARGS[@]+"${AGENT_ARGS[@]}"}" \
-        >"$OUT/agent-$i.stdout" 2>"$OUT/agent-$i.stderr" &
+    # A wrapper per agent waits for it and exits with its code; bash's
+    # "Killed" job notice for a SIGKILLed agent goes to the wrapper's
+    # silenced stderr instead of the terminal.
+    (
+        "$AGENT" --config "$CONFIG" --id "$i" --out "$OUT" \
+            --listen "tcp/127.0.0.1:${PORTS[$i]}" "${CONNECT[@]+"${CONNECT[@]}"}" \
+            "${NETEM_ARGS[@]+"${NETEM_ARGS[@]}"}" --timeout "$TIMEOUT" \
+            "${AGENT_ARGS[@]+"${AGENT_ARGS[@]}"}" \
+            >"$OUT/agent-$i.stdout" 2>"$OUT/agent-$i.stderr" &
+        echo "$!" >"$OUT/.pid-$i"
+        wait "$!"
+        exit $?
+    ) 2>/dev/null &
     PIDS[$i]=$!
     STATE[$i]=running
     CODE[$i]=""
 done
+# The agents' own pids (for signals).
+for ((i = 0; i < N; i++)); do
+    for _ in $(seq 100); do [ -s "$OUT/.pid-$i" ] && break; sleep 0.01; done
+    APIDS[$i]="$(cat "$OUT/.pid-$i" 2>/dev/null)"
+done
 [ "$QUIET" = 1 ] || echo "run-mission.sh: $MISSION: $N agents on ports ${PORTS[*]}, out $OUT${NETEM:+, netem $NETEM}"
+
+# Faults: one timer per --kill, so the SIGKILL lands on time (not on the
+# progress tick). It kills only an agent still running without a result and
+# leaves a marker the loop below picks up.
+for id in "${!KILL_AT[@]}"; do
+    (
+        trap 'kill "$sp" 2>/dev/null; exit 0' TERM
+        sleep "$(awk -v k="${KILL_AT[$id]}" -v e="$(elapsed)" 'BEGIN{d = k - e; print (d > 0 ? d : 0)}')" & sp=$!
+        wait "$sp"
+        if [ ! -f "$OUT/agent-$id.json" ] && kill -0 "${APIDS[$id]}" 2>/dev/null; then
+            kill -KILL "${APIDS[$id]}" 2>/dev/null && echo "$(elapsed)" >"$OUT/.killed-$id"
+        else
+            echo "finished" >"$OUT/.killed-$id"
+        fi
+    ) &
+    KILLERS+=($!)
+done
 
 agent_label() { # id -> progress word
     local i=$1 log="$OUT/agent-$1.log"
@@ -193,27 +226,26 @@ while :; do
         if kill -0 "${PIDS[$i]}" 2>/dev/null; then
             running=$((running + 1))
         else
-            wait "${PIDS[$i]}"; CODE[$i]=$?
+            wait "${PIDS[$i]}" 2>/dev/null; CODE[$i]=$?
             STATE[$i]=exited
         fi
     done
     el="$(elapsed)"
-    # Faults due now: only agents still running and without a result.
+    # Faults that fired since the last tick.
     for id in "${!KILL_AT[@]}"; do
-        if [ "${STATE[$id]}" = running ] && awk -v e="$el" -v k="${KILL_AT[$id]}" 'BEGIN{exit !(e >= k)}'; then
-            if [ -f "$OUT/agent-$id.json" ]; then
-                [ "$QUIET" = 1 ] || echo "run-mission.sh: agent $id already finished at ${el}s, not killed"
-            else
-                kill -KILL "${PIDS[$id]}" 2>/dev/null
-                wait "${PIDS[$id]}" 2>/dev/null
-                STATE[$id]=killed
-                CODE[$id]=137
-                KILLED+=("$id")
-                running=$((running - 1))
-                [ "$QUIET" = 1 ] || echo "run-mission.sh: SIGKILL agent $id at ${el}s"
-            fi
-            unset "KILL_AT[$id]"
+        [ -f "$OUT/.killed-$id" ] || continue
+        at="$(cat "$OUT/.killed-$id")"
+        if [ "$at" = finished ]; then
+            [ "$QUIET" = 1 ] || echo "run-mission.sh: agent $id had finished by ${KILL_AT[$id]}s, not killed"
+        else
+            if [ "${STATE[$id]}" = running ]; then running=$((running - 1)); fi
+            wait "${PIDS[$id]}" 2>/dev/null
+            STATE[$id]=killed
+            CODE[$id]=137
+            KILLED+=("$id")
+            [ "$QUIET" = 1 ] || echo "run-mission.sh: SIGKILL agent $id at ${at}s"
         fi
+        unset "KILL_AT[$id]"
     done
     if [ "$QUIET" != 1 ]; then
         line=""
@@ -229,12 +261,12 @@ while :; do
     if awk -v e="$el" -v d="$DEADLINE" 'BEGIN{exit !(e >= d)}'; then
         echo "run-mission.sh: agents still running after ${el}s; stopping them" >&2
         for ((i = 0; i < N; i++)); do
-            [ "${STATE[$i]}" = running ] && kill -TERM "${PIDS[$i]}" 2>/dev/null
+            [ "${STATE[$i]}" = running ] && kill -TERM "${APIDS[$i]}" 2>/dev/null
         done
         sleep 3
         for ((i = 0; i < N; i++)); do
             if [ "${STATE[$i]}" = running ]; then
-                kill -KILL "${PIDS[$i]}" 2>/dev/null
+                kill -KILL "${APIDS[$i]}" 2>/dev/null
                 wait "${PIDS[$i]}" 2>/dev/null; CODE[$i]=$?
                 STATE[$i]=exited
             fi
@@ -245,6 +277,7 @@ while :; do
 done
 trap - INT TERM
 WALL="$(elapsed)"
+for p in "${KILLERS[@]+"${KILLERS[@]}"}"; do kill "$p" 2>/dev/null; wait "$p" 2>/dev/null; done
 
 # Agents that failed before writing anything: show their last words.
 for ((i = 0; i < N; i++)); do

@@ -5,6 +5,10 @@
 //! (equal digests and equal task views), the assignment is conflict-free,
 //! it is complete, and every committed trajectory passes the verifier.
 //!
+//! A survivor with status `split` counts as finished when every agent it
+//! could not reach was killed (a peer killed before its first message looks
+//! like a partition from inside).
+//!
 //! * **Agreed**: every survivor has a result, all digests are equal and all
 //!   task views (winner and bid per task) are equal.
 //! * **Conflict-free**: no task in two survivors' paths or twice in one; the
@@ -365,7 +369,15 @@ pub fn summarize(
             )),
             Outcome::Split => {
                 let u = result.map(|r| r.unreachable.clone()).unwrap_or_default();
-                problems.push(format!("{label}: finished split, agents {u:?} unreachable"))
+                if u.iter().all(|k| info.killed.contains(k)) {
+                    // A peer killed before anyone heard it looks like a
+                    // partition to the survivors; finishing without it is right.
+                    notes.push(format!(
+                        "{label}: finished without agents {u:?}, killed before they were heard"
+                    ));
+                } else {
+                    problems.push(format!("{label}: finished split, agents {u:?} unreachable"))
+                }
             }
             other => problems.push(format!("{label}: status {}", other.as_str())),
         }

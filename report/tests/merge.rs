@@ -477,6 +477,46 @@ fn timeout_and_split_fail_the_run() {
 }
 
 #[test]
+fn split_from_a_killed_agent_only_is_finished() {
+    let s = scenario();
+    let w = [Some(0), Some(1), Some(0)];
+    let mut r0 = result(&s, 0, &["T0", "Mover"], &w);
+    let mut r1 = result(&s, 1, &["T1"], &w);
+    for r in [&mut r0, &mut r1] {
+        r.status = AgentStatus::Split;
+        r.unreachable = vec![2];
+    }
+    let files = vec![
+        AgentFile::Loaded(Box::new(r0.clone())),
+        AgentFile::Loaded(Box::new(r1)),
+        AgentFile::Missing(PathBuf::from("agent-2.json")),
+    ];
+    let killed = RunInfo {
+        killed: [2].into(),
+        ..RunInfo::default()
+    };
+    let sum = summarize(&s, &files, &killed);
+    assert!(sum.ok, "{:?}", sum.problems);
+    assert!(sum
+        .notes
+        .iter()
+        .any(|n| n.contains("killed before they were heard")));
+    // Unreachable but not killed: a real split.
+    r0.unreachable = vec![1, 2];
+    let files = vec![
+        AgentFile::Loaded(Box::new(r0)),
+        files[1].clone(),
+        AgentFile::Missing(PathBuf::from("agent-2.json")),
+    ];
+    let sum = summarize(&s, &files, &killed);
+    assert!(!sum.ok);
+    assert!(sum
+        .reason()
+        .unwrap()
+        .contains("finished split, agents [1, 2] unreachable"));
+}
+
+#[test]
 fn verifier_catches_a_trajectory_through_a_building() {
     let s = scenario();
     // a0 flies straight from (10,10) through the tower to (190,190).
