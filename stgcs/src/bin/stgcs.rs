@@ -34,7 +34,7 @@ enum Cmd {
         #[arg(long)]
         to: String,
         /// Departure time (s). Default 0.
-        #[arg(long, default_value_t = 0.0)]
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
         depart: f64,
         /// Agent whose speed and radius are used (default: N of `agent:N`, else 0).
         #[arg(long)]
