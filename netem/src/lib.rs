@@ -79,7 +79,7 @@ pub fn validate(cfg: &scenario::NetemConfig) -> Result<()> {
         }
     };
     let ms = |field: &str, v: f64| -> Result<()> {
-        if v.is_finite() && v >= 0.0 && v <= 3_600_000.0 {
+        if v.is_finite() && (0.0..=3_600_000.0).contains(&v) {
             Ok(())
         } else {
             Err(NetemError::Invalid {

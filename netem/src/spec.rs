@@ -153,7 +153,7 @@ fn duration_ms(v: &str) -> std::result::Result<f64, String> {
         .parse()
         .map_err(|_| format!("`{v}` is not a duration (e.g. 100ms, 0.1s)"))?;
     let ms = x * scale;
-    if !ms.is_finite() || ms < 0.0 || ms > 3_600_000.0 {
+    if !ms.is_finite() || !(0.0..=3_600_000.0).contains(&ms) {
         return Err(format!("`{v}` must be between 0 and 1 h"));
     }
     Ok(ms)
