@@ -36,12 +36,12 @@ fn main() {
     for _ in 0..repeats {
         let t_all = Instant::now();
         last.clear();
-        for id in 0..s.agents.len() {
+        for (id, times) in per_agent.iter_mut().enumerate() {
             let t = Instant::now();
             let mut sc = StgcsScorer::from_scenario(&s, id, graph.clone()).expect("scorer");
             let mut a = CbbaAgent::new(AgentConfig::from_scenario(&s, id).unwrap()).unwrap();
             a.build_bundle(&mut sc);
-            per_agent[id].push(t.elapsed().as_secs_f64());
+            times.push(t.elapsed().as_secs_f64());
             last.push((a, sc.stats()));
         }
         times.push(t_all.elapsed().as_secs_f64());

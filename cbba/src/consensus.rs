@@ -106,9 +106,8 @@ pub fn decide(i: usize, k: usize, sender: Side<'_>, receiver: Side<'_>) -> Decis
             Some(w) if w == k => d(10, if newer(m) { Update } else { Reset }),
             Some(w) if w == m => d(11, if newer(m) { Update } else { Leave }),
             Some(n) => {
-                let action = if newer(m) && newer(n) {
-                    Update
-                } else if newer(m) && k_outbids() {
+                // Two update conditions of the paper's row, kept apart.
+                let action = if newer(m) && (newer(n) || k_outbids()) {
                     Update
                 } else if newer(n) && si[m] > sk[m] {
                     Reset
@@ -171,6 +170,7 @@ mod tests {
         want: Action,
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn row(
         row: u8,
         zk: Option<usize>,

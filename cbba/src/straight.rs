@@ -28,7 +28,8 @@ pub fn intercept(from: &Departure, target: &Target, max_speed: f64) -> Option<f6
     let f = |u: f64| (qa * u + qb) * u + qc;
     let u_lo = (w0 - t0).max(0.0);
     let u_hi = w1 - t0;
-    if !(u_hi >= u_lo) {
+    // Also rejects NaN.
+    if u_hi.is_nan() || u_hi < u_lo {
         return None;
     }
     let u = if f(u_lo) <= 0.0 {

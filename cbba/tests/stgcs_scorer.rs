@@ -162,3 +162,40 @@ fn paper_exp2_distributed_allocation() {
         cbba::mission_duration(&paths)
     );
 }
+
+#[test]
+fn scorers_are_send_and_any_scorer_follows_the_planner_setting() {
+    fn send<T: Send>() {}
+    send::<StgcsScorer>();
+    send::<cbba::StraightLineScorer>();
+    send::<cbba::AnyScorer>();
+    send::<CbbaAgent>();
+
+    let mut s = exp2();
+    s.planner.bids = scenario::Bids::StraightLine;
+    let mut sc = cbba::AnyScorer::from_scenario(&s, 1, None).unwrap();
+    assert!(matches!(sc, cbba::AnyScorer::StraightLine(_)));
+    let start = sc.start();
+    let leg = sc.leg(&start, NW).unwrap();
+    let d = (0..3)
+        .map(|k| (s.tasks[NW].position[k] - s.agents[1].start[k]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let w = s.planner.weights;
+    assert!((leg.cost - (w.time * d / 12.0 + w.distance * d)).abs() < 1e-12);
+    assert!(
+        sc.leg_plans(&[NW]).is_none(),
+        "no trajectories from straight lines"
+    );
+    assert!(
+        cbba::AnyScorer::from_scenario(&s, 3, None).is_err(),
+        "agent id out of range"
+    );
+
+    s.planner.bids = scenario::Bids::Stgcs;
+    let mut sc = cbba::AnyScorer::from_scenario(&s, 1, None).unwrap();
+    assert!(matches!(sc, cbba::AnyScorer::Stgcs(_)));
+    let plans = sc.leg_plans(&[NW]).unwrap();
+    assert_eq!(plans.len(), 1);
+    assert_eq!(sc.stats().solves, 1);
+}
