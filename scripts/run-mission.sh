@@ -26,7 +26,8 @@ and writes SVG pictures into DIR.
                      still running (repeatable): a crash-fault experiment. Its
                      tasks must go to the survivors for the run to count.
   --timeout S        agents give up after S seconds without agreement
-                     [default: 120]; the runner stops everything S+30 s in.
+                     [default: 300: paper-exp1's planning alone takes ~2 min];
+                     the runner stops everything S+30 s in.
   --no-build         use the binaries in the target dir as they are
   --no-pictures      skip the SVGs
   --quiet            no progress lines
@@ -59,7 +60,7 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 CONFIG=""
 OUT=""
 NETEM=""
-TIMEOUT=120
+TIMEOUT=300
 BUILD=1
 PICTURES=1
 QUIET=0

@@ -158,17 +158,14 @@ fn draw_projection(
         }
         let hull = clip(convex_hull(corners));
         if hull.len() >= 3 {
-            chart
+            let drawn = chart
                 .draw_series([Polygon::new(hull.clone(), MOVING.mix(0.15).filled())])
-                .map_err(&e)?
-                .label(if i == 0 {
-                    "moving obstacle (swept)"
-                } else {
-                    ""
-                })
-                .legend(|(x, y)| {
+                .map_err(&e)?;
+            if i == 0 {
+                drawn.label("moving obstacle (swept)").legend(|(x, y)| {
                     Rectangle::new([(x, y - 5), (x + 15, y + 5)], MOVING.mix(0.3).filled())
                 });
+            }
             let mut ring = hull.clone();
             ring.push(hull[0]);
             chart
