@@ -51,3 +51,32 @@ pub fn describe(m: &Mission, results: &[AgentResult]) {
         );
     }
 }
+
+/// The task names of agent `id`'s first bundle, from its log line
+/// `first bundle ... bundle=[3, 4, 5]` (None until it is written).
+pub fn first_bundle(m: &Mission, id: usize) -> Option<Vec<String>> {
+    let log = std::fs::read_to_string(m.out.join(format!("agent-{id}.log"))).ok()?;
+    let line = log.lines().rev().find(|l| l.contains("first bundle"))?;
+    let list = line.split("bundle=[").nth(1)?.split(']').next()?;
+    list.split(',')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .map(|s| {
+            s.parse::<usize>()
+                .ok()
+                .and_then(|j| m.scenario.tasks.get(j))
+                .map(|t| t.name.clone())
+        })
+        .collect()
+}
+
+/// Waits until agent `id` has bid (its first bundle is logged and, 300 ms
+/// later, published a few heartbeats), then returns that bundle.
+pub fn wait_first_bundle(m: &Mission, id: usize) -> Vec<String> {
+    assert!(
+        m.wait_for_log(id, "first bundle", Duration::from_secs(20)),
+        "agent {id} never bid"
+    );
+    std::thread::sleep(Duration::from_millis(300));
+    first_bundle(m, id).unwrap_or_else(|| panic!("agent {id}: unreadable first-bundle log line"))
+}

@@ -3,14 +3,18 @@
 use super::common::*;
 use std::time::Duration;
 
-/// Agent 3 is killed 1.5 s in (quiet 3 s: nobody can be done yet); the
-/// survivors see its liveliness token vanish, re-auction its tasks and
-/// finish with every task among themselves.
+/// Agent 3 is killed 0.3 s after it published its first bids (quiet 3 s:
+/// nobody can be done yet); the survivors see its liveliness token vanish,
+/// re-auction its tasks and finish with every task among themselves.
 #[test]
 fn sigkill_mid_auction_survivors_reauction() -> anyhow::Result<()> {
     let mut m = Mission::start("crash", &fixture("crash.toml"))?;
     m.spawn_all()?;
-    std::thread::sleep(Duration::from_millis(1500));
+    let held = wait_first_bundle(&m, 3);
+    assert!(
+        !held.is_empty(),
+        "agent 3 bid on nothing: nothing to re-auction"
+    );
     assert!(m.running(3), "agent 3 ended before the kill");
     assert!(
         !m.out.join("agent-3.json").exists(),
@@ -27,6 +31,13 @@ fn sigkill_mid_auction_survivors_reauction() -> anyhow::Result<()> {
     for a in &r {
         assert_eq!(a.dead, vec![3], "agent {}: dead", a.id);
     }
+    let owners = paths(&r);
+    for t in &held {
+        eprintln!(
+            "cfst: crash: agent 3 had bid on {t}, now held by agent {}",
+            owners[t]
+        );
+    }
     assert!(
         (0..3).any(|i| m.wait_for_log(i, "re-auctioning", Duration::from_millis(1))),
         "no survivor logged the re-auction"
@@ -40,7 +51,8 @@ fn sigkill_mid_auction_survivors_reauction() -> anyhow::Result<()> {
 fn sigkill_then_restart_rejoins() -> anyhow::Result<()> {
     let mut m = Mission::start("crash-restart", &fixture("crash-restart.toml"))?;
     m.spawn_all()?;
-    std::thread::sleep(Duration::from_millis(1500));
+    let held = wait_first_bundle(&m, 3);
+    assert!(!held.is_empty(), "agent 3 bid on nothing");
     assert!(
         !m.out.join("agent-3.json").exists(),
         "agent 3 finished before the kill"
