@@ -157,7 +157,12 @@ fn check_invariants(net: &mut SimNetwork<StraightLineScorer>, what: &str) {
 fn converges_to_agreement_on_every_topology_with_delays_and_losses() {
     let mut rng = ChaCha8Rng::seed_from_u64(2024);
     let mut runs = 0;
-    for seed in 0..40u64 {
+    // CBBA_SIM_SEEDS widens the sweep for a local soak run.
+    let seeds = std::env::var("CBBA_SIM_SEEDS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(40u64);
+    for seed in 0..seeds {
         let n = rng.gen_range(2..=6);
         let m = rng.gen_range(1..=10);
         let capacity = rng.gen_range(1..=3);
@@ -176,7 +181,7 @@ fn converges_to_agreement_on_every_topology_with_delays_and_losses() {
             runs += 1;
         }
     }
-    assert_eq!(runs, 160);
+    assert_eq!(runs, 4 * seeds);
 }
 
 /// Centralised sequential greedy with capacity 1, written independently of
@@ -295,4 +300,40 @@ fn runs_repeat_bit_for_bit() {
         )
     };
     assert_eq!(run(), run());
+}
+
+/// Travel-time scores lack diminishing marginal gains, so plain CBBA can
+/// cycle; bid warping restores convergence. Find an instance where the
+/// unwarped run never settles, and check the warped run of the same
+/// instance and network settles in agreement.
+#[test]
+fn bid_warping_is_what_makes_travel_time_bids_converge() {
+    let mut rng = ChaCha8Rng::seed_from_u64(77);
+    let mut cycling = 0;
+    for seed in 0..60u64 {
+        let n = rng.gen_range(4..=9);
+        let m = rng.gen_range(4..=12);
+        let capacity = rng.gen_range(2..=4);
+        let inst = instance(&mut rng, n, m, capacity);
+        let mut cfg = net_config(&mut rng, &Topology::Ring, n, seed);
+        cfg.max_ms = 30_000;
+        let mut plain = SimNetwork::new(agents(&inst, false), scorers(&inst), cfg.clone()).unwrap();
+        if plain.run().status != SimStatus::TimedOut {
+            continue;
+        }
+        cycling += 1;
+        let what = format!("seed {seed} n={n} m={m} L={capacity}");
+        let mut warped = SimNetwork::new(agents(&inst, true), scorers(&inst), cfg).unwrap();
+        let out = warped.run();
+        assert_eq!(out.status, SimStatus::Quiet, "{what}");
+        assert!(out.agreed, "{what}");
+        check_invariants(&mut warped, &what);
+        if cycling == 2 {
+            break;
+        }
+    }
+    assert!(
+        cycling > 0,
+        "no cycling instance found: the test shows nothing"
+    );
 }
