@@ -293,3 +293,68 @@ fn config_validation() {
     })
     .is_err());
 }
+
+mod props {
+    use super::*;
+    use proptest::prelude::*;
+
+    const N: usize = 4;
+    const M: usize = 6;
+
+    /// A winner/bid pair per task; `Some(N)` stands for "no winner".
+    fn entries() -> impl Strategy<Value = Vec<(usize, u8)>> {
+        proptest::collection::vec((0..=N, 1u8..6), M)
+    }
+
+    fn stamps() -> impl Strategy<Value = Vec<u64>> {
+        proptest::collection::vec(0u64..6, N)
+    }
+
+    fn view(e: &[(usize, u8)]) -> (Vec<f64>, Vec<Option<usize>>) {
+        e.iter()
+            .map(|&(w, b)| {
+                if w == N {
+                    (0.0, None)
+                } else {
+                    (b as f64, Some(w))
+                }
+            })
+            .unzip()
+    }
+
+    proptest! {
+        /// Whatever arrives, consensus + release keep the state well formed:
+        /// z = me ⇔ in the bundle, the bundle only shrinks to a prefix,
+        /// stamps only grow, and "no winner ⇔ bid 0" holds.
+        #[test]
+        fn consensus_keeps_the_state_well_formed(
+            me in 0..N, sender in 0..N, mine in entries(), theirs in entries(),
+            s_me in stamps(), s_k in stamps(), order in Just((0..M).collect::<Vec<usize>>()).prop_shuffle(),
+        ) {
+            prop_assume!(me != sender);
+            let mut a = agent(me, N, &vec![task("t", 1.0, 1.0); M], M, true);
+            let (y, z) = view(&mine);
+            // Bundle: my tasks in a random selection order.
+            let bundle: Vec<usize> = order.iter().copied().filter(|&j| z[j] == Some(me)).collect();
+            a.force(&bundle, &y, &z);
+            a.s = s_me.clone();
+            let (ky, kz) = view(&theirs);
+            let mut ks = s_k.clone();
+            ks[sender] = 10; // counter
+            let m = msg(sender, 10, &ky, &kz, &ks);
+            let old_bundle = a.bundle().to_vec();
+            a.handle_message(&m);
+            for j in 0..M {
+                prop_assert_eq!(a.z()[j] == Some(me), a.bundle().contains(&j));
+                prop_assert_eq!(a.z()[j].is_none(), a.y()[j] == 0.0);
+            }
+            prop_assert!(old_bundle.starts_with(a.bundle()));
+            for k in 0..N {
+                if k != me {
+                    prop_assert!(a.timestamps()[k] >= s_me[k]);
+                }
+            }
+            prop_assert_eq!(a.timestamps()[sender], 10);
+        }
+    }
+}

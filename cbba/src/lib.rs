@@ -40,6 +40,22 @@
 //! - A direct message whose counter is not above the last one processed from
 //!   that sender is stale (reordered or duplicated) and ignored.
 //!
+//! # Driving it
+//!
+//! ```text
+//! let mut a = CbbaAgent::new(AgentConfig::from_scenario(&scenario, id)?)?;
+//! let mut scorer = AnyScorer::from_scenario(&scenario, id, None)?;
+//! a.build_bundle(&mut scorer);            send(a.message());
+//! on message m:  if a.handle_message(&m) | a.build_bundle(&mut scorer) { send(a.message()) }
+//! on heartbeat:  send(a.message())
+//! peer k gone:   a.mark_dead(k); a.build_bundle(&mut scorer); send(a.message())
+//! converged:     a.committed(&mut scorer), scorer.leg_plans(a.path())
+//! ```
+//!
+//! The `sim` feature adds [`sim`], an in-process deterministic network
+//! (topology, seeded per-link delay and loss, deaths) that drives the same
+//! code for convergence tests.
+//!
 //! # Scorers
 //!
 //! [`Scorer`] plans one leg at a time; [`StraightLineScorer`] (the
