@@ -107,7 +107,7 @@ REPORT="$BIN/cbba-report"
 [ -x "$REPORT" ] || die "$REPORT: not built (run without --no-build)"
 
 # Validate the scenario once, here (one clear line and exit 2 if bad).
-INFO="$("$REPORT" info --config "$CONFIG")" || exit 2
+INFO="$("$REPORT" info --config "$CONFIG" ${NETEM:+--netem "$NETEM"})" || exit 2
 MISSION="$(sed -n 's/^mission=//p' <<<"$INFO")"
 N="$(sed -n 's/^agents=//p' <<<"$INFO")"
 [ -n "$OUT" ] || OUT="out/$MISSION"

@@ -11,7 +11,7 @@ pub enum ReportError {
     #[error(transparent)]
     Scenario(#[from] scenario::ScenarioError),
     /// A bad `--netem` spec.
-    #[error("--netem: {0}")]
+    #[error(transparent)]
     Netem(#[from] netem::NetemError),
     /// A bad command-line value.
     #[error("{0}")]

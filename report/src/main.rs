@@ -4,7 +4,7 @@
 //! cbba-report mission --config FILE --out DIR [--killed ID]... [--exit ID=CODE]...
 //!                     [--netem SPEC] [--wall-time S] [--no-pictures]
 //! cbba-report sweep --out DIR RUN_DIR...
-//! cbba-report info --config FILE
+//! cbba-report info --config FILE [--netem SPEC]
 //! cbba-report free-ports N
 //! ```
 //!
@@ -71,6 +71,9 @@ enum Command {
     Info {
         #[arg(long, value_name = "FILE")]
         config: PathBuf,
+        /// Also check a --netem spec against the scenario's [netem].
+        #[arg(long, value_name = "SPEC")]
+        netem: Option<String>,
     },
     /// Print N free TCP ports on 127.0.0.1, one per line (bound to port 0
     /// together, then released: another process may still take one).
@@ -174,8 +177,11 @@ fn run(cli: Cli) -> report::Result<ExitCode> {
             println!("sweep: {} {}", csv.display(), svg.display());
             Ok(ExitCode::SUCCESS)
         }
-        Command::Info { config } => {
+        Command::Info { config, netem } => {
             let s = scenario::Scenario::load(&config)?;
+            if let Some(spec) = netem {
+                netem::NetemSpec::parse(&spec)?.apply(s.netem.as_ref())?;
+            }
             println!("mission={}", s.mission.name);
             println!("agents={}", s.agents.len());
             println!("tasks={}", s.tasks.len());

@@ -18,8 +18,9 @@ pub fn bezier(cp: &[Point4], u: f64) -> Point4 {
     let n = pts.len();
     for r in 1..n {
         for i in 0..n - r {
-            for k in 0..4 {
-                pts[i][k] = (1.0 - u) * pts[i][k] + u * pts[i + 1][k];
+            let next = pts[i + 1];
+            for (x, y) in pts[i].iter_mut().zip(next) {
+                *x = (1.0 - u) * *x + u * y;
             }
         }
     }
@@ -137,7 +138,7 @@ pub struct Separation {
 /// pair; `None` with fewer than two agents. `radius[i]` pairs with
 /// `trajs[i]`.
 pub fn min_separation(trajs: &[Trajectory], radius: &[f64], step_s: f64) -> Option<Separation> {
-    if trajs.len() < 2 || !(step_s > 0.0) {
+    if trajs.len() < 2 || step_s.is_nan() || step_s <= 0.0 {
         return None;
     }
     let t_end = trajs.iter().map(Trajectory::t_end).fold(0.0_f64, f64::max);
