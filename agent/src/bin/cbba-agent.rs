@@ -45,7 +45,13 @@ fn main() -> ExitCode {
     };
     let id = config.id;
     let timeout = config.timeout;
-    match runtime.block_on(agent::run(config, shutdown_signal())) {
+    // Install the handlers before anything slow, so an early SIGINT/SIGTERM
+    // is a graceful stop at the first poll, not the default kill.
+    let outcome = runtime.block_on(async {
+        let shutdown = shutdown_signal()?;
+        agent::run(config, shutdown).await
+    });
+    match outcome {
         Ok(r) => match r.status {
             AgentStatus::Done | AgentStatus::Split => ExitCode::SUCCESS,
             AgentStatus::Timeout => {
@@ -68,24 +74,29 @@ fn main() -> ExitCode {
     }
 }
 
-/// Resolves on SIGINT or SIGTERM.
-async fn shutdown_signal() {
-    let ctrl_c = async {
-        let _ = tokio::signal::ctrl_c().await;
+/// Registers SIGINT and SIGTERM now; the future resolves on either.
+fn shutdown_signal() -> agent::Result<impl std::future::Future<Output = ()>> {
+    let io = |source| agent::AgentError::Io {
+        path: "signal handler".into(),
+        source,
     };
     #[cfg(unix)]
-    let term = async {
-        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
-            Ok(mut s) => {
-                s.recv().await;
+    {
+        use tokio::signal::unix::{signal, SignalKind};
+        let mut int = signal(SignalKind::interrupt()).map_err(io)?;
+        let mut term = signal(SignalKind::terminate()).map_err(io)?;
+        Ok(async move {
+            tokio::select! {
+                _ = int.recv() => {}
+                _ = term.recv() => {}
             }
-            Err(_) => std::future::pending::<()>().await,
-        }
-    };
+        })
+    }
     #[cfg(not(unix))]
-    let term = std::future::pending::<()>();
-    tokio::select! {
-        _ = ctrl_c => {}
-        _ = term => {}
+    {
+        let _ = io;
+        Ok(async {
+            let _ = tokio::signal::ctrl_c().await;
+        })
     }
 }
