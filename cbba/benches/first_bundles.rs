@@ -69,6 +69,43 @@ fn main() {
         );
     }
 
+    // The whole allocation over the simulated network (cold caches).
+    let mut times = Vec::new();
+    let mut summary = String::new();
+    for _ in 0..repeats {
+        let n = s.agents.len();
+        let t = Instant::now();
+        let agents = (0..n)
+            .map(|i| CbbaAgent::new(AgentConfig::from_scenario(&s, i).unwrap()).unwrap())
+            .collect();
+        let scorers = (0..n)
+            .map(|i| StgcsScorer::from_scenario(&s, i, graph.clone()).unwrap())
+            .collect();
+        let cfg = cbba::sim::SimConfig::new(
+            cbba::sim::adjacency(&s.comms.topology, n).unwrap(),
+            s.mission.seed,
+        );
+        let mut net = cbba::sim::SimNetwork::new(agents, scorers, cfg).unwrap();
+        let out = net.run();
+        times.push(t.elapsed().as_secs_f64());
+        let (solves, hits) = net.scorers.iter().fold((0, 0), |(a, b), sc| {
+            (a + sc.stats().solves, b + sc.stats().cache_hits)
+        });
+        let paths: Vec<_> = (0..n)
+            .map(|i| net.agents[i].committed(&mut net.scorers[i]))
+            .collect();
+        summary = format!(
+            "agreed {}, {} messages, solves {solves}, cache hits {hits}, mission duration {:.2} s",
+            out.agreed,
+            out.sent,
+            cbba::mission_duration(&paths)
+        );
+    }
+    println!(
+        "stgcs bids, full allocation on the sim network: median {:.3} s wall ({summary})",
+        median(times)
+    );
+
     let mut times = Vec::new();
     for _ in 0..repeats.max(20) {
         let t = Instant::now();
