@@ -9,7 +9,8 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use stgcs::{Departure, Planner, PlannerSettings, Target, WorldGraph};
 
 fn load(name: &str) -> scenario::Scenario {
-    scenario::Scenario::load(format!("{}/../configs/{name}", env!("CARGO_MANIFEST_DIR"))).expect("scenario")
+    scenario::Scenario::load(format!("{}/../configs/{name}", env!("CARGO_MANIFEST_DIR")))
+        .expect("scenario")
 }
 
 fn legs(c: &mut Criterion) {
@@ -25,14 +26,19 @@ fn legs(c: &mut Criterion) {
     for file in ["paper-exp1.toml", "paper-exp2.toml"] {
         let sc = load(file);
         let r = sc.agents[0].radius;
-        group.bench_function(format!("decompose/{file}"), |b| b.iter(|| WorldGraph::build(&sc, r).unwrap()));
+        group.bench_function(format!("decompose/{file}"), |b| {
+            b.iter(|| WorldGraph::build(&sc, r).unwrap())
+        });
     }
     for (file, agent, task) in cases {
         let sc = load(file);
         let a = &sc.agents[agent];
         let g = Arc::new(WorldGraph::build(&sc, a.radius).unwrap());
         let p = Planner::new(g.clone(), PlannerSettings::from_scenario(&sc, agent)).unwrap();
-        let dep = Departure { position: a.start, time: 0.0 };
+        let dep = Departure {
+            position: a.start,
+            time: 0.0,
+        };
         let t = Target::from_task(&sc.tasks[sc.task_index(task).unwrap()]);
         let leg = p.plan_with_problem(&dep, &t);
         eprintln!(
@@ -42,7 +48,9 @@ fn legs(c: &mut Criterion) {
             leg.plan.cost, leg.plan.lower_bound, leg.plan.relaxation_ms, leg.plan.rounding_ms, leg.plan.solve_ms,
             leg.total_ms, leg.caps.len()
         );
-        group.bench_function(format!("leg/{file}/{}->{task}", a.name), |b| b.iter(|| p.plan(&dep, &t)));
+        group.bench_function(format!("leg/{file}/{}->{task}", a.name), |b| {
+            b.iter(|| p.plan(&dep, &t))
+        });
     }
     group.finish();
 }

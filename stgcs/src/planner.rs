@@ -90,7 +90,6 @@ pub struct Planner {
     settings: PlannerSettings,
     /// Directed edges passable at this agent's speed, as adjacency lists.
     out: Vec<Vec<usize>>,
-    inn: Vec<Vec<usize>>,
     pruning: bool,
 }
 
@@ -182,25 +181,21 @@ impl Planner {
         settings.validate()?;
         let n = graph.num_sets();
         let mut out = vec![Vec::new(); n];
-        let mut inn = vec![Vec::new(); n];
         for c in graph.contacts() {
             if c.passable(settings.max_speed, true) {
                 out[c.u].push(c.v);
-                inn[c.v].push(c.u);
             }
             if c.passable(settings.max_speed, false) {
                 out[c.v].push(c.u);
-                inn[c.u].push(c.v);
             }
         }
-        for l in out.iter_mut().chain(inn.iter_mut()) {
+        for l in out.iter_mut() {
             l.sort_unstable();
         }
         Ok(Planner {
             graph,
             settings,
             out,
-            inn,
             pruning: true,
         })
     }
@@ -326,8 +321,22 @@ impl Planner {
                         solve_ms: 0.0,
                     });
                 }
-                Some((prob, map)) => {
+                Some((mut prob, map)) => {
                     let mut r = gcs::solve(&prob);
+                    if r.status == PlanStatus::NumericalTrouble && r.lower_bound.is_finite() {
+                        // The relaxation solved but rounding found no feasible
+                        // path: retry once with 5x the paths and 10x the walks.
+                        let mut more = prob.clone();
+                        more.options.rounding_paths = more.options.rounding_paths.saturating_mul(5);
+                        more.options.rounding_trials =
+                            more.options.rounding_trials.saturating_mul(10);
+                        let r2 = gcs::solve(&more);
+                        relax_ms += r.relaxation_ms;
+                        round_ms += r.rounding_ms;
+                        solve_ms += r.solve_ms;
+                        r = r2;
+                        prob = more;
+                    }
                     leg.attempts.push(CapAttempt {
                         cap,
                         num_sets: prob.sets.len(),

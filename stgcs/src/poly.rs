@@ -168,7 +168,8 @@ pub(crate) fn facet_contact_radius(p: &Poly4, q: &Poly4, n: &[f64; 4], c: f64) -
     le.push((vec![0.0, 0.0, 0.0, 0.0, -1.0], 0.0));
     le.push((vec![0.0, 0.0, 0.0, 0.0, 1.0], 1e6));
     let eq = vec![(vec![n[0], n[1], n[2], n[3], 0.0], c)];
-    match solve_lp(5, &[0.0, 0.0, 0.0, 0.0, -1.0], &eq, &le) {
+    let out = solve_lp(5, &[0.0, 0.0, 0.0, 0.0, -1.0], &eq, &le);
+    match out {
         LpOutcome::Optimal { value, .. } => Some(-value),
         _ => None,
     }
