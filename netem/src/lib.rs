@@ -26,7 +26,9 @@
 //! ChaCha8 seeded from (mission seed, src, dst): the same run twice drops the
 //! same messages. [`Netem`] is the thin tokio layer on top: it asks the
 //! model, sleeps on tokio timers and forwards to a channel, counting
-//! everything it dropped, delayed or duplicated ([`NetemStats`]).
+//! everything it dropped, delayed or duplicated ([`NetemStats`]). Without
+//! jitter a link delivers in order (one queue per link), as a fixed delay
+//! should; only copies held back by `reorder` overtake or fall behind.
 //!
 //! ## Configuration
 //!

@@ -16,9 +16,16 @@ pub struct Netem<T> {
     cfg: NetemConfig,
     mission_seed: u64,
     start: Instant,
-    links: Mutex<BTreeMap<usize, LinkModel>>,
+    links: Mutex<BTreeMap<usize, Link<T>>>,
     out: mpsc::UnboundedSender<(usize, T)>,
     stats: Arc<NetemStats>,
+}
+
+/// A link's model and, without jitter, its in-order delivery queue (a
+/// fixed delay must not reorder: equal-deadline timers fire in any order).
+struct Link<T> {
+    model: LinkModel,
+    fifo: Option<mpsc::UnboundedSender<(Instant, T)>>,
 }
 
 impl<T: Clone + Send + 'static> Netem<T> {
@@ -53,12 +60,14 @@ impl<T: Clone + Send + 'static> Netem<T> {
     /// tokio runtime (delayed copies are delivered by spawned timers).
     pub fn push(&self, src: usize, msg: T) {
         self.stats.bump(Counter::Received);
-        let decision = {
+        let (decision, fifo) = {
             let mut links = self.links.lock().unwrap_or_else(|p| p.into_inner());
-            let link = links.entry(src).or_insert_with(|| {
-                LinkModel::new(self.cfg.clone(), self.mission_seed, src, self.me)
+            let link = links.entry(src).or_insert_with(|| Link {
+                model: LinkModel::new(self.cfg.clone(), self.mission_seed, src, self.me),
+                fifo: (self.cfg.jitter_ms == 0.0 && self.cfg.delay_ms > 0.0)
+                    .then(|| self.spawn_fifo(src)),
             });
-            link.decide(self.start.elapsed())
+            (link.model.decide(self.start.elapsed()), link.fifo.clone())
         };
         match decision {
             Decision::Drop(reason) => self.stats.bump(match reason {
@@ -77,8 +86,13 @@ impl<T: Clone + Send + 'static> Netem<T> {
                     self.stats.bump(Counter::Delayed);
                 }
                 let now = Instant::now();
-                for delay in delays {
-                    if delay.is_zero() {
+                for (copy, delay) in delays.into_iter().enumerate() {
+                    let held_back = copy == 0 && reordered;
+                    if let (Some(q), false, false) = (&fifo, held_back, delay.is_zero()) {
+                        if q.send((now + delay, msg.clone())).is_err() {
+                            self.stats.bump(Counter::DroppedClosed);
+                        }
+                    } else if delay.is_zero() {
                         // Keep order and avoid a task when nothing is due.
                         deliver(&self.out, &self.stats, src, msg.clone());
                     } else {
@@ -91,6 +105,21 @@ impl<T: Clone + Send + 'static> Netem<T> {
                 }
             }
         }
+    }
+}
+
+impl<T: Send + 'static> Netem<T> {
+    /// The in-order delivery task of one link: deadlines arrive sorted.
+    fn spawn_fifo(&self, src: usize) -> mpsc::UnboundedSender<(Instant, T)> {
+        let (tx, mut rx) = mpsc::unbounded_channel::<(Instant, T)>();
+        let (out, stats) = (self.out.clone(), self.stats.clone());
+        tokio::spawn(async move {
+            while let Some((due, msg)) = rx.recv().await {
+                tokio::time::sleep_until(due).await;
+                deliver(&out, &stats, src, msg);
+            }
+        });
+        tx
     }
 }
 
@@ -164,6 +193,42 @@ mod tests {
         assert!(
             got.windows(2).any(|w| w[0] > w[1]),
             "jitter never reordered"
+        );
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn fixed_delay_keeps_order_duplicates_included() {
+        let cfg = NetemConfig {
+            delay_ms: 5.0,
+            duplicate: 0.3,
+            ..NetemConfig::default()
+        };
+        let (net, mut rx) = Netem::new(cfg, 9, 0, Instant::now());
+        for i in 0..300u32 {
+            net.push(1, i);
+        }
+        let mut got = vec![];
+        while got.len() < 300 {
+            let (_, m) = tokio::time::timeout(Duration::from_secs(5), rx.recv())
+                .await
+                .expect("delivered in time")
+                .expect("open");
+            got.push(m);
+        }
+        let dups = net.stats().duplicated as usize;
+        assert!(dups > 40, "{dups} duplicates");
+        let deadline = tokio::time::sleep(Duration::from_millis(50));
+        tokio::pin!(deadline);
+        loop {
+            tokio::select! {
+                Some((_, m)) = rx.recv() => got.push(m),
+                _ = &mut deadline => break,
+            }
+        }
+        assert_eq!(got.len(), 300 + dups);
+        assert!(
+            got.windows(2).all(|w| w[0] <= w[1]),
+            "reordered without jitter"
         );
     }
 
