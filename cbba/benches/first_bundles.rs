@@ -106,6 +106,36 @@ fn main() {
         median(times)
     );
 
+    // paper-exp1: one agent, three tasks, seven moving obstacles.
+    let path1 = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs/paper-exp1.toml");
+    let s1 = scenario::Scenario::load(path1).expect("paper-exp1 loads");
+    let t = Instant::now();
+    let g1 = Arc::new(stgcs::WorldGraph::build(&s1, s1.agents[0].radius).expect("world graph"));
+    let build_ms = t.elapsed().as_secs_f64() * 1e3;
+    let mut times = Vec::new();
+    let mut summary = String::new();
+    for _ in 0..repeats.min(3) {
+        let t = Instant::now();
+        let mut sc = StgcsScorer::from_scenario(&s1, 0, g1.clone()).expect("scorer");
+        let mut a = CbbaAgent::new(AgentConfig::from_scenario(&s1, 0).unwrap()).unwrap();
+        a.build_bundle(&mut sc);
+        times.push(t.elapsed().as_secs_f64());
+        let c = a.committed(&mut sc);
+        let names: Vec<&str> = c.path.iter().map(|&j| s1.tasks[j].name.as_str()).collect();
+        summary = format!(
+            "path {names:?}, mission {:.2} s, solves {}, cache hits {}",
+            c.finish_time(),
+            sc.stats().solves,
+            sc.stats().cache_hits
+        );
+    }
+    println!(
+        "paper-exp1 ({} sets, {} edges, built in {build_ms:.0} ms): bundle median {:.3} s ({summary})",
+        g1.num_sets(),
+        g1.num_edges(),
+        median(times)
+    );
+
     let mut times = Vec::new();
     for _ in 0..repeats.max(20) {
         let t = Instant::now();
