@@ -349,9 +349,9 @@ mod props {
                 prop_assert_eq!(a.z()[j].is_none(), a.y()[j] == 0.0);
             }
             prop_assert!(old_bundle.starts_with(a.bundle()));
-            for k in 0..N {
+            for (k, &before) in s_me.iter().enumerate() {
                 if k != me {
-                    prop_assert!(a.timestamps()[k] >= s_me[k]);
+                    prop_assert!(a.timestamps()[k] >= before);
                 }
             }
             prop_assert_eq!(a.timestamps()[sender], 10);
