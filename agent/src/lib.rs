@@ -19,6 +19,13 @@
 //! [`StateMessage`] (version, mission hash, CBBA message, digest, gossip),
 //! size-limited and validated; rejects are counted, never fatal.
 //!
+//! The committed plan is published once, as JSON of `Vec<LegResult>`, on
+//! `cbba/<mission>/plan/<id>`, and written with the final state to
+//! `<out>/agent-<id>.json` ([`AgentResult`]); logs go to
+//! `<out>/agent-<id>.log` (`RUST_LOG`, default `info,zenoh=warn`).
+//! Exit codes of `cbba-agent`: 0 done or split, 1 environment (zenoh,
+//! files), 2 bad arguments or config, 3 timeout, 130 interrupted.
+//!
 //! Netem: the scenario's `[netem]` table is the default of every link and
 //! `--netem SPEC` overrides it field by field (partitions always come from
 //! the file); see [`netem::NetemSpec`].
