@@ -27,7 +27,28 @@
 //! co-reachable to the target along passable edges are kept. A solution of
 //! cost c ≤ C confirms the cap (the optimum costs ≤ c, so it lies in the
 //! capped graph and the relaxation bound is global); otherwise the cap is
-//! widened to the best cost found and the leg re-solved.
+//! widened (to the best cost found, at most 1.5x per step) and the leg
+//! re-solved. The first cap is 1.05 x the obstacle-free cost (+0.05 w_t);
+//! an infeasible cap grows by 1.5x up to the window, then none.
+//!
+//! **Decisions** (where the design is silent):
+//! - The agent's centre stays in the world box shrunk by its radius (the
+//!   scenario validates starts the same way); the verifier checks that too.
+//! - Pieces and contacts with a Chebyshev radius below 0.1 mm are dropped
+//!   ([`WorldGraph`] is exact up to them; the property tests skip points
+//!   within 1 mm of a boundary).
+//! - Facet splitting takes time facets first, then vertical (z) facets,
+//!   then the largest piece: altitude bands stay whole (fewer sets and
+//!   edges on the paper worlds than largest-piece-first alone).
+//! - Every set keeps its tight bounding box as axis rows (implied, but the
+//!   solver turns them into variable bounds); other redundant rows are
+//!   removed by LP.
+//! - Edge directions depend on the agent's speed, so the world graph stores
+//!   undirected [`Contact`]s with their normal and each [`Planner`] derives
+//!   its directed edges.
+//! - Numerical trouble at a cap (a relaxation that rounding could not turn
+//!   into a path) is retried once with 5x rounding paths and 10x walks, and
+//!   the cap loop widens at most once more on trouble.
 
 mod decompose;
 mod gcs;
@@ -41,7 +62,8 @@ pub mod verify;
 pub use decompose::Contact;
 pub use gcs::{
     export_json, import_json, import_result, relaxation_size, solve as gcs_solve,
-    solve_restriction, GcsOptions, GcsProblem, GcsResult, GcsSet, GcsSource, GcsTarget, ModelSize,
+    solve_restriction, solve_with_stats as gcs_solve_with_stats, GcsOptions, GcsProblem, GcsResult,
+    GcsSet, GcsSource, GcsTarget, ModelSize, SolveStats,
     FORMAT as GCS_FORMAT,
 };
 pub use planner::{CapAttempt, LegSolve, Planner, PlannerSettings};

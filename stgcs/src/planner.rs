@@ -126,6 +126,9 @@ pub struct CapAttempt {
 
 const EPS: f64 = 1e-6;
 
+/// (cost, world-graph set path, control points).
+type Best = (f64, Vec<usize>, Vec<Vec<[f64; 4]>>);
+
 /// One leg's pruning inputs.
 struct Query {
     s0: [f64; 3],
@@ -298,7 +301,8 @@ impl Planner {
         }
         caps.push(f64::INFINITY);
 
-        let mut best: Option<(f64, Vec<usize>, Vec<Vec<[f64; 4]>>)> = None;
+        // (cost, world set path, control points) of the best solution so far.
+        let mut best: Option<Best> = None;
         let (mut relax_ms, mut round_ms, mut solve_ms) = (0.0, 0.0, 0.0);
         let mut trouble = false;
         let mut troubled = 0;

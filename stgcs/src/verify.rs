@@ -47,8 +47,9 @@ fn bezier(cp: &[Point4], u: f64) -> Point4 {
     let n = pts.len();
     for r in 1..n {
         for i in 0..n - r {
-            for k in 0..4 {
-                pts[i][k] = (1.0 - u) * pts[i][k] + u * pts[i + 1][k];
+            let next = pts[i + 1];
+            for (p, q) in pts[i].iter_mut().zip(next) {
+                *p = (1.0 - u) * *p + u * q;
             }
         }
     }

@@ -129,7 +129,7 @@ fn collisions_speed_bounds_horizon_and_rendezvous_are_caught() {
         velocity: [1.0, 0.0, 0.0],
         window: [0.0, 30.0],
     };
-    assert!(verify_trajectory(&s, 0, &c, &[(mv, 10.0 - 1.0)]).rendezvous_ok == false);
+    assert!(!verify_trajectory(&s, 0, &c, &[(mv, 10.0 - 1.0)]).rendezvous_ok);
     let mv2 = Target {
         position: [81.0, 10.0, 5.0],
         velocity: [1.0, 0.0, 0.0],
