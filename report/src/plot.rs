@@ -19,6 +19,7 @@ use crate::traj::Trajectory;
 use crate::{ReportError, Result};
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use scenario::{ObstacleKind, Scenario};
 use std::path::{Path, PathBuf};
 
@@ -216,18 +217,34 @@ fn draw_projection(
         chart
             .draw_series([Circle::new(label_at, 4, TASK.filled())])
             .map_err(&e)?;
-        let winner = summary
+        let who = summary
             .tasks
             .iter()
             .find(|x| x.name == t.name)
-            .and_then(|x| x.winner_name.clone())
+            .map(|x| match (&x.winner_name, x.arrival) {
+                (Some(w), Some(at)) => format!("{w} @ {at:.2} s"),
+                (Some(w), None) => w.clone(),
+                _ => "unassigned".into(),
+            })
             .unwrap_or_else(|| "unassigned".into());
+        // Labels point away from the world's centre, so tasks that sit
+        // close together (a street intersection) keep readable labels.
+        let (ca, cb) = (0.5 * (lo[a] + hi[a]), 0.5 * (lo[b] + hi[b]));
+        // (Near the left edge the label goes right, or it would be cut off.)
+        let left = label_at.0 < ca && label_at.0 > lo[a] + 0.3 * (hi[a] - lo[a]);
+        let up = label_at.1 > cb;
+        let pos = Pos::new(
+            if left { HPos::Right } else { HPos::Left },
+            if up { VPos::Bottom } else { VPos::Top },
+        );
+        let offset = (if left { -6 } else { 6 }, if up { -6 } else { 6 });
         chart
-            .draw_series([Text::new(
-                format!("{} [{winner}]", t.name),
-                (label_at.0, label_at.1),
-                ("sans-serif", 12).into_font().color(&TASK),
-            )])
+            .draw_series([EmptyElement::at(label_at)
+                + Text::new(
+                    format!("{} [{who}]", t.name),
+                    offset,
+                    ("sans-serif", 12).into_font().color(&TASK).pos(pos),
+                )])
             .map_err(&e)?;
     }
     // Trajectories.
@@ -255,16 +272,12 @@ fn draw_projection(
             ))
             .map_err(&e)?;
         if let Some(a_sum) = summary.agents.get(tr.agent) {
-            for (task, at) in a_sum.path.iter().zip(&a_sum.arrivals) {
+            for at in &a_sum.arrivals {
                 let p = tr.position_at(*at);
+                // The task's label carries the arrival time.
                 chart
                     .draw_series([EmptyElement::at((p[a], p[b]))
-                        + Cross::new((0, 0), 5, colour.stroke_width(2))
-                        + Text::new(
-                            format!("{task} {at:.2} s"),
-                            (6, 6),
-                            ("sans-serif", 11).into_font().color(&colour),
-                        )])
+                        + Cross::new((0, 0), 5, colour.stroke_width(2))])
                     .map_err(&e)?;
             }
         }

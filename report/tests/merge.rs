@@ -630,7 +630,7 @@ fn table_pictures_and_summary_file() {
         );
     }
     let top = std::fs::read_to_string(dir.join("top-view.svg")).unwrap();
-    assert!(top.contains("tower") && top.contains("truck") && top.contains("T1 [a1]"));
+    assert!(top.contains("tower") && top.contains("truck") && top.contains("T1 [a1 @ 3.75 s]"));
     // CBBA_REPORT_KEEP=1 keeps the folder to look at the pictures.
     if std::env::var_os("CBBA_REPORT_KEEP").is_none() {
         let _ = std::fs::remove_dir_all(&dir);
