@@ -32,6 +32,8 @@ and writes SVG pictures into DIR.
   --no-pictures      skip the SVGs
   --quiet            no progress lines
   --agents-args ...  everything after this goes to every cbba-agent verbatim
+                     (e.g. --split-after 12 --linger 3; not --timeout,
+                     --listen, --connect, --out, --netem: the runner sets them)
 
 Ports: the runner asks `cbba-report free-ports N` for N distinct free ports
 (bound to port 0 together, then released) and gives agent i
