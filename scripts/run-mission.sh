@@ -88,7 +88,10 @@ while [ $# -gt 0 ]; do
         *) [ -z "$CONFIG" ] || die "one CONFIG only (got $CONFIG and $1)"; CONFIG="$1"; shift ;;
     esac
 done
-[ -n "$CONFIG" ] || CONFIG="$ROOT/configs/paper-exp2.toml"
+if [ -z "$CONFIG" ]; then
+    # Relative when run from the repository (shorter in tables and files).
+    if [ "$PWD" = "$ROOT" ]; then CONFIG="configs/paper-exp2.toml"; else CONFIG="$ROOT/configs/paper-exp2.toml"; fi
+fi
 [ -f "$CONFIG" ] || die "$CONFIG: no such scenario file"
 [[ "$TIMEOUT" =~ ^[0-9]+([.][0-9]+)?$ ]] && awk -v t="$TIMEOUT" 'BEGIN{exit !(t>0)}' \
     || die "--timeout $TIMEOUT: not a positive number of seconds"
