@@ -8,7 +8,8 @@
 //! repeats bit for bit and delays reorder messages. Agents behave like the
 //! agent process: build and broadcast at start; on each message consensus,
 //! rebuild, broadcast if changed; heartbeat re-broadcast; a death makes the
-//! others `mark_dead` it at once (its liveliness token vanished). The run
+//! others `mark_dead` it at once (its liveliness token vanished);
+//! partitions (as in the scenario's netem) cut links between groups. The run
 //! stops when no agent changed for `quiet_ms` ([`SimStatus::Quiet`]) or at
 //! `max_ms` ([`SimStatus::TimedOut`]); agreement is checked, not assumed.
 
@@ -61,6 +62,8 @@ pub struct SimConfig {
     pub seed: u64,
     /// (time ms, agent): the agent dies then.
     pub deaths: Vec<(u64, usize)>,
+    /// Messages sent while a partition is active only cross within a group.
+    pub partitions: Vec<scenario::Partition>,
 }
 
 impl SimConfig {
@@ -76,6 +79,7 @@ impl SimConfig {
             max_ms: 600_000,
             seed,
             deaths: Vec::new(),
+            partitions: Vec::new(),
         }
     }
 
@@ -190,7 +194,12 @@ impl<S: Scorer> SimNetwork<S> {
             let rng = &mut self.links[from][to];
             let lost = self.cfg.loss > 0.0 && rng.gen_bool(self.cfg.loss);
             let delay = rng.gen_range(self.cfg.delay_min_ms..=self.cfg.delay_max_ms);
-            if lost {
+            let cut = self
+                .cfg
+                .partitions
+                .iter()
+                .any(|p| p.active(self.now) && !p.same_side(from, to));
+            if lost || cut {
                 self.dropped += 1;
             } else {
                 self.push(
@@ -214,6 +223,14 @@ impl<S: Scorer> SimNetwork<S> {
             self.push(phase.max(1), Event::Heartbeat(i));
         }
         let mut pending_deaths = self.cfg.deaths.len();
+        // Quiet counts from the heal too: nothing can change across a cut.
+        let heal = self
+            .cfg
+            .partitions
+            .iter()
+            .map(|p| p.end_ms.unwrap_or(0))
+            .max()
+            .unwrap_or(0);
         for (t, a) in self.cfg.deaths.clone() {
             self.push(t, Event::Death(a));
         }
@@ -224,7 +241,9 @@ impl<S: Scorer> SimNetwork<S> {
             if t > self.cfg.max_ms {
                 break SimStatus::TimedOut;
             }
-            if pending_deaths == 0 && t.saturating_sub(self.last_change) >= self.cfg.quiet_ms {
+            if pending_deaths == 0
+                && t.saturating_sub(self.last_change.max(heal)) >= self.cfg.quiet_ms
+            {
                 break SimStatus::Quiet;
             }
             self.now = t;

@@ -337,3 +337,43 @@ fn bid_warping_is_what_makes_travel_time_bids_converge() {
         "no cycling instance found: the test shows nothing"
     );
 }
+
+/// Two halves allocate on their own (conflicting), then the partition
+/// heals and the whole team reconciles to one conflict-free assignment.
+#[test]
+fn partitioned_halves_reconcile_after_healing() {
+    let mut rng = ChaCha8Rng::seed_from_u64(31);
+    let mut conflicts_seen = 0;
+    for seed in 0..30u64 {
+        let n = rng.gen_range(4..=7);
+        let m = rng.gen_range(2..=10);
+        let capacity = rng.gen_range(1..=3);
+        let inst = instance(&mut rng, n, m, capacity);
+        let mut cfg = net_config(&mut rng, &Topology::Full, n, seed);
+        let half = n / 2;
+        cfg.partitions = vec![scenario::Partition {
+            start_ms: 0,
+            end_ms: Some(4_000),
+            groups: vec![(0..half).collect(), (half..n).collect()],
+        }];
+        let what = format!("seed {seed} n={n} m={m} L={capacity}");
+        // Stop at the heal: the halves disagree then (when they compete).
+        let mut split = cfg.clone();
+        split.partitions[0].end_ms = None;
+        split.max_ms = 3_900;
+        let mut during = SimNetwork::new(agents(&inst, true), scorers(&inst), split).unwrap();
+        during.run();
+        if during.agents[0].z() != during.agents[n - 1].z() {
+            conflicts_seen += 1;
+        }
+        let mut net = SimNetwork::new(agents(&inst, true), scorers(&inst), cfg).unwrap();
+        let out = net.run();
+        assert_eq!(out.status, SimStatus::Quiet, "{what}: {out:?}");
+        assert!(out.agreed, "{what}: {out:?}");
+        check_invariants(&mut net, &what);
+    }
+    assert!(
+        conflicts_seen > 10,
+        "partitions must cause disagreement first ({conflicts_seen})"
+    );
+}
