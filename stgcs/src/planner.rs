@@ -138,6 +138,8 @@ struct Query {
     t_end: f64,
     cap: f64,
     to: Target,
+    /// Every usable trajectory stays in this 4D box (see `clip_box`).
+    clip: ([f64; 4], [f64; 4]),
 }
 
 fn dist_to_box(p: &[f64; 3], lo: &[f64; 4], hi: &[f64; 4]) -> f64 {
@@ -436,6 +438,41 @@ impl Planner {
         leg
     }
 
+    /// A 4D box containing every trajectory that could matter under the
+    /// cap: τ ∈ [τ₀, t_end]; per axis, |s_k − s₀_k| + |s_k − p_k(τ_f)| ≤ L
+    /// where L bounds the path length d₁ + d₂: by the speed,
+    /// L = v_max (t_end − τ₀), and by the cost, since τ_f − τ₀ ≥ L / v_max,
+    /// (w_d + w_t / v_max) L ≤ cap.
+    fn clip_box(
+        &self,
+        s0: &[f64; 3],
+        t0: f64,
+        w0: f64,
+        t_end: f64,
+        cap: f64,
+        to: &Target,
+    ) -> ([f64; 4], [f64; 4]) {
+        let vm = self.settings.max_speed;
+        let w = self.settings.weights;
+        let mut l = vm * (t_end - t0);
+        let rate = w.distance + w.time / vm;
+        if cap.is_finite() && rate > 0.0 {
+            l = l.min(cap / rate);
+        }
+        let l = l.max(0.0) + 1e-6;
+        let (pa, pb) = (to.position_at(w0), to.position_at(t_end));
+        let mut lo = [0.0; 4];
+        let mut hi = [0.0; 4];
+        for k in 0..3 {
+            let (pmin, pmax) = (pa[k].min(pb[k]), pa[k].max(pb[k]));
+            lo[k] = s0[k].min(pmin).min(0.5 * (s0[k] + pmin - l));
+            hi[k] = s0[k].max(pmax).max(0.5 * (s0[k] + pmax + l));
+        }
+        lo[3] = t0;
+        hi[3] = t_end;
+        (lo, hi)
+    }
+
     /// Whether some trajectory of cost ≤ `q.cap` could pass through set `i`
     /// (a necessary condition, so pruning on it is exact). The set is cut
     /// into time slabs; in each, its spatial extent is bounded from the
@@ -460,6 +497,14 @@ impl Planner {
     ) -> bool {
         let vm = self.settings.max_speed;
         let w = self.settings.weights;
+        let (mut lo, mut hi) = (lo, hi);
+        for k in 0..4 {
+            lo[k] = lo[k].max(q.clip.0[k]);
+            hi[k] = hi[k].min(q.clip.1[k]);
+            if lo[k] > hi[k] + EPS {
+                return false;
+            }
+        }
         let ta = lo[3].max(q.t0);
         let tb = hi[3].min(q.t_end);
         if tb < ta - EPS {
@@ -594,6 +639,11 @@ impl Planner {
         if t_end < w0 - EPS {
             return None;
         }
+        let clip = if self.pruning {
+            self.clip_box(&s0, t0, w0, t_end, cap, to)
+        } else {
+            ([f64::NEG_INFINITY; 4], [f64::INFINITY; 4])
+        };
         let mut keep = vec![true; n];
         if self.pruning {
             let q = Query {
@@ -603,6 +653,7 @@ impl Planner {
                 t_end,
                 cap,
                 to: *to,
+                clip,
             };
             for (i, k) in keep.iter_mut().enumerate() {
                 *k = self.may_use(i, &q);
@@ -641,6 +692,7 @@ impl Planner {
             t_end,
             cap,
             to: *to,
+            clip,
         };
         let mut out: Vec<Vec<usize>> = vec![Vec::new(); n];
         let mut inn: Vec<Vec<usize>> = vec![Vec::new(); n];
@@ -707,10 +759,21 @@ impl Planner {
             .iter()
             .map(|&i| {
                 let (a, b) = g.set(i);
-                GcsSet {
-                    a: a.to_vec(),
-                    b: b.to_vec(),
-                }
+                // Axis rows tightened to the clip box (exact: no usable
+                // trajectory leaves it), which also tightens the relaxation.
+                let b = a
+                    .iter()
+                    .zip(b)
+                    .map(|(r, &bb)| {
+                        let nz: Vec<usize> = (0..4).filter(|&k| r[k] != 0.0).collect();
+                        match nz.as_slice() {
+                            [k] if r[*k] > 0.0 => bb.min(clip.1[*k] * r[*k]),
+                            [k] => bb.min(clip.0[*k] * r[*k]),
+                            _ => bb,
+                        }
+                    })
+                    .collect();
+                GcsSet { a: a.to_vec(), b }
             })
             .collect();
         let mut edges = Vec::new();
