@@ -150,8 +150,16 @@ impl CbbaAgent {
     }
 
     /// Greedy bundle building (Algorithm 1) up to capacity. Returns whether
-    /// the bundle grew.
+    /// the bundle grew. A scorer for another task count builds nothing.
     pub fn build_bundle(&mut self, scorer: &mut dyn Scorer) -> bool {
+        debug_assert_eq!(
+            scorer.n_tasks(),
+            self.n_tasks(),
+            "scorer for another mission"
+        );
+        if scorer.n_tasks() != self.n_tasks() {
+            return false;
+        }
         let me = self.cfg.id;
         let mut grew = false;
         while self.bundle.len() < self.cfg.capacity {
