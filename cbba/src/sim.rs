@@ -9,7 +9,8 @@
 //! agent process: build and broadcast at start; on each message consensus,
 //! rebuild, broadcast if changed; heartbeat re-broadcast; a death makes the
 //! others `mark_dead` it at once (its liveliness token vanished);
-//! partitions (as in the scenario's netem) cut links between groups. The run
+//! partitions (as in the scenario's netem) cut links between groups; a
+//! restart brings an agent back with an empty state and a counter floor. The run
 //! stops when no agent changed for `quiet_ms` ([`SimStatus::Quiet`]) or at
 //! `max_ms` ([`SimStatus::TimedOut`]); agreement is checked, not assumed.
 
@@ -64,6 +65,19 @@ pub struct SimConfig {
     pub deaths: Vec<(u64, usize)>,
     /// Messages sent while a partition is active only cross within a group.
     pub partitions: Vec<scenario::Partition>,
+    /// Agents that crash and come back as a fresh process.
+    pub restarts: Vec<Restart>,
+}
+
+/// Agent `agent` dies at `down_ms` and restarts with an empty state at
+/// `up_ms`, its counter starting at `counter_floor` (the agent process uses
+/// an epoch; 0 models a naive restart that relies on peers' stamps).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Restart {
+    pub agent: usize,
+    pub down_ms: u64,
+    pub up_ms: u64,
+    pub counter_floor: u64,
 }
 
 impl SimConfig {
@@ -80,6 +94,7 @@ impl SimConfig {
             seed,
             deaths: Vec::new(),
             partitions: Vec::new(),
+            restarts: Vec::new(),
         }
     }
 
@@ -124,9 +139,14 @@ pub struct SimOutcome {
 }
 
 enum Event {
-    Deliver { to: usize, msg: CbbaMessage },
-    Heartbeat(usize),
+    Deliver {
+        to: usize,
+        msg: CbbaMessage,
+    },
+    /// Agent, incarnation (a restart starts a new heartbeat chain).
+    Heartbeat(usize, u32),
     Death(usize),
+    Revive(usize, u64),
 }
 
 /// N agents with their scorers on a simulated network.
@@ -134,6 +154,7 @@ pub struct SimNetwork<S: Scorer> {
     pub agents: Vec<CbbaAgent>,
     pub scorers: Vec<S>,
     pub alive: Vec<bool>,
+    lives: Vec<u32>,
     cfg: SimConfig,
     links: Vec<Vec<ChaCha8Rng>>,
     queue: BinaryHeap<Reverse<(u64, u64)>>,
@@ -169,6 +190,7 @@ impl<S: Scorer> SimNetwork<S> {
             agents,
             scorers,
             alive: vec![true; n],
+            lives: vec![0; n],
             cfg,
             links,
             queue: BinaryHeap::new(),
@@ -220,9 +242,16 @@ impl<S: Scorer> SimNetwork<S> {
             self.agents[i].build_bundle(&mut self.scorers[i]);
             self.broadcast(i);
             let phase = self.cfg.heartbeat_ms * (i as u64 + 1) / n as u64;
-            self.push(phase.max(1), Event::Heartbeat(i));
+            self.push(phase.max(1), Event::Heartbeat(i, 0));
         }
-        let mut pending_deaths = self.cfg.deaths.len();
+        let mut pending_deaths = self.cfg.deaths.len() + 2 * self.cfg.restarts.len();
+        for r in self.cfg.restarts.clone() {
+            self.push(r.down_ms, Event::Death(r.agent));
+            self.push(
+                r.up_ms.max(r.down_ms + 1),
+                Event::Revive(r.agent, r.counter_floor),
+            );
+        }
         // Quiet counts from the heal too: nothing can change across a cut.
         let heal = self
             .cfg
@@ -260,11 +289,32 @@ impl<S: Scorer> SimNetwork<S> {
                         self.broadcast(to);
                     }
                 }
-                Event::Heartbeat(i) => {
-                    if self.alive[i] {
+                Event::Heartbeat(i, life) => {
+                    if self.alive[i] && life == self.lives[i] {
                         self.broadcast(i);
-                        self.push(t + self.cfg.heartbeat_ms, Event::Heartbeat(i));
+                        self.push(t + self.cfg.heartbeat_ms, Event::Heartbeat(i, life));
                     }
+                }
+                Event::Revive(k, floor) => {
+                    pending_deaths -= 1;
+                    self.alive[k] = true;
+                    self.last_change = t;
+                    let mut fresh =
+                        CbbaAgent::new(self.agents[k].config().clone()).expect("valid config");
+                    fresh.set_counter_floor(floor);
+                    self.agents[k] = fresh;
+                    for i in 0..n {
+                        if i != k && self.alive[i] {
+                            self.agents[i].mark_alive(k);
+                        }
+                    }
+                    self.agents[k].build_bundle(&mut self.scorers[k]);
+                    self.broadcast(k);
+                    self.lives[k] += 1;
+                    self.push(
+                        t + self.cfg.heartbeat_ms,
+                        Event::Heartbeat(k, self.lives[k]),
+                    );
                 }
                 Event::Death(d) => {
                     pending_deaths -= 1;

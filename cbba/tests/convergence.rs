@@ -377,3 +377,44 @@ fn partitioned_halves_reconcile_after_healing() {
         "partitions must cause disagreement first ({conflicts_seen})"
     );
 }
+
+/// An agent crashes and comes back empty-handed: the team re-auctions its
+/// tasks, then takes it back in. With an epoch counter floor its messages
+/// are fresh at once; with a naive restart at 0 it lifts its counter above
+/// the stamps its peers relay, so it is not ignored for long either.
+#[test]
+fn restarted_agents_rejoin() {
+    use cbba::sim::Restart;
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    for seed in 0..30u64 {
+        let n = rng.gen_range(3..=6);
+        let m = rng.gen_range(2..=10);
+        let capacity = rng.gen_range(1..=3);
+        let inst = instance(&mut rng, n, m, capacity);
+        let agent = rng.gen_range(0..n);
+        for floor in [1u64 << 40, 0] {
+            let mut cfg = net_config(&mut rng, &Topology::Ring, n, seed);
+            cfg.restarts = vec![Restart {
+                agent,
+                down_ms: 3_000,
+                up_ms: 6_000,
+                counter_floor: floor,
+            }];
+            let what =
+                format!("seed {seed} n={n} m={m} L={capacity} restart {agent} floor {floor}");
+            let mut net = SimNetwork::new(agents(&inst, true), scorers(&inst), cfg).unwrap();
+            let out = net.run();
+            assert_eq!(out.status, SimStatus::Quiet, "{what}: {out:?}");
+            assert!(out.agreed, "{what}: {out:?}");
+            assert!(net.alive.iter().all(|&a| a));
+            assert!(
+                net.agents.iter().all(|a| !a.is_dead(agent)),
+                "{what}: everyone counts the restarted agent again"
+            );
+            check_invariants(&mut net, &what);
+            if floor > 0 {
+                assert!(net.agents[agent].counter() > floor);
+            }
+        }
+    }
+}
