@@ -3,9 +3,10 @@
 //! process over zenoh).
 //!
 //! Discrete events in integer milliseconds: every directed link draws a
-//! uniform delay in `[delay_min_ms, delay_max_ms]` and drops with
-//! probability `loss`, from its own ChaCha stream (seed, link), so a run
-//! repeats bit for bit and delays reorder messages. Agents behave like the
+//! uniform delay in `[delay_min_ms, delay_max_ms]`, drops with probability
+//! `loss` and duplicates with probability `duplicate`, from its own ChaCha
+//! stream (seed, link), so a run repeats bit for bit and delays reorder
+//! messages. Agents behave like the
 //! agent process: build and broadcast at start; on each message consensus,
 //! rebuild, broadcast if changed; heartbeat re-broadcast; a death makes the
 //! others `mark_dead` it at once (its liveliness token vanished);
@@ -54,6 +55,8 @@ pub struct SimConfig {
     pub delay_max_ms: u64,
     /// Per-message loss probability. Default 0.
     pub loss: f64,
+    /// Probability that a delivered message arrives twice (own delay). Default 0.
+    pub duplicate: f64,
     /// Re-broadcast period. Default 50 ms.
     pub heartbeat_ms: u64,
     /// Stop after no change for this long. Default 1000 ms.
@@ -88,6 +91,7 @@ impl SimConfig {
             delay_min_ms: 1,
             delay_max_ms: 20,
             loss: 0.0,
+            duplicate: 0.0,
             heartbeat_ms: 50,
             quiet_ms: 1000,
             max_ms: 600_000,
@@ -105,6 +109,12 @@ impl SimConfig {
         }
         if self.delay_min_ms > self.delay_max_ms {
             return bad("delay_min_ms > delay_max_ms".into());
+        }
+        if !(0.0..=1.0).contains(&self.duplicate) {
+            return bad(format!(
+                "duplicate must be in [0, 1], got {}",
+                self.duplicate
+            ));
         }
         if !(0.0..1.0).contains(&self.loss) {
             return bad(format!("loss must be in [0, 1), got {}", self.loss));

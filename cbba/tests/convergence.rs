@@ -100,6 +100,7 @@ fn net_config(rng: &mut ChaCha8Rng, topo: &Topology, n: usize, seed: u64) -> Sim
     cfg.delay_min_ms = rng.gen_range(0..30);
     cfg.delay_max_ms = cfg.delay_min_ms + rng.gen_range(0..200);
     cfg.loss = [0.0, 0.1, 0.3][rng.gen_range(0..3)];
+    cfg.duplicate = [0.0, 0.2][rng.gen_range(0..2)];
     cfg.quiet_ms = 2000;
     cfg
 }
