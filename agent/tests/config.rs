@@ -1,0 +1,125 @@
+//! Command line → AgentConfig: defaults, the netem merge, errors.
+
+use agent::Args;
+use clap::Parser;
+use std::path::PathBuf;
+
+const SCENARIO: &str = r#"
+[mission]
+name = "cfg-test"
+horizon = 30.0
+seed = 1
+
+[world]
+min = [0.0, 0.0, 0.0]
+max = [50.0, 50.0, 20.0]
+
+[agent_defaults]
+max_speed = 5.0
+capacity = 1
+radius = 0.5
+
+[[agents]]
+name = "a"
+start = [1.0, 1.0, 1.0]
+
+[[agents]]
+name = "b"
+start = [40.0, 40.0, 1.0]
+
+[[agents]]
+name = "c"
+start = [1.0, 40.0, 1.0]
+
+[[tasks]]
+name = "t"
+position = [25.0, 25.0, 1.0]
+reward = 10.0
+
+[comms]
+base_port = 9100
+
+[netem]
+delay_ms = 10.0
+loss = 0.1
+duplicate = 0.2
+
+[[netem.partitions]]
+start_ms = 0
+end_ms = 1000
+groups = [[0], [1, 2]]
+"#;
+
+fn scenario_file() -> PathBuf {
+    // One file per call: tests run in parallel.
+    static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let p = std::env::temp_dir().join(format!("agent-cfg-test-{}-{k}.toml", std::process::id()));
+    std::fs::write(&p, SCENARIO).expect("write");
+    p
+}
+
+fn args(extra: &[&str]) -> Args {
+    let file = scenario_file();
+    let mut v = vec!["cbba-agent", "--config", file.to_str().unwrap()];
+    v.extend_from_slice(extra);
+    Args::try_parse_from(v).expect("parses")
+}
+
+#[test]
+fn defaults_follow_the_scenario() {
+    let c = args(&["--id", "1"]).into_config().expect("valid");
+    assert_eq!(c.listen, "tcp/127.0.0.1:9101");
+    assert_eq!(c.connect, vec!["tcp/127.0.0.1:9100", "tcp/127.0.0.1:9102"]);
+    assert_eq!(c.out, PathBuf::from("out/cfg-test"));
+    assert_eq!(c.timeout.as_secs(), 120);
+    assert_eq!(c.split_after.as_secs(), 8);
+    assert_eq!(c.netem.loss, 0.1);
+    assert_eq!(c.netem.partitions.len(), 1);
+}
+
+#[test]
+fn netem_spec_overrides_field_by_field_and_keeps_partitions() {
+    let c = args(&["--id", "0", "--netem", "loss=0.3,jitter=5ms"])
+        .into_config()
+        .expect("valid");
+    assert_eq!(c.netem.loss, 0.3);
+    assert_eq!(c.netem.jitter_ms, 5.0);
+    assert_eq!(c.netem.delay_ms, 10.0, "kept from the file");
+    assert_eq!(c.netem.duplicate, 0.2, "kept from the file");
+    assert_eq!(c.netem.partitions.len(), 1, "partitions come from the file");
+    let c = args(&["--id", "0", "--netem", "none"])
+        .into_config()
+        .expect("valid");
+    assert_eq!(
+        (c.netem.loss, c.netem.delay_ms, c.netem.duplicate),
+        (0.0, 0.0, 0.0)
+    );
+    assert_eq!(c.netem.partitions.len(), 1);
+}
+
+#[test]
+fn explicit_endpoints_and_errors() {
+    let c = args(&[
+        "--id",
+        "2",
+        "--listen",
+        "tcp/127.0.0.1:1",
+        "--connect",
+        "tcp/10.0.0.1:7447",
+    ])
+    .into_config()
+    .expect("valid");
+    assert_eq!(c.listen, "tcp/127.0.0.1:1");
+    assert_eq!(c.connect, vec!["tcp/10.0.0.1:7447"]);
+    for (extra, needle) in [
+        (vec!["--id", "3"], "--id 3"),
+        (vec!["--id", "0", "--netem", "jitter=soon"], "jitter=soon"),
+        (vec!["--id", "0", "--split-after", "NaN"], "--split-after"),
+        (vec!["--id", "0", "--connect", "127.0.0.1"], "--connect"),
+    ] {
+        let e = args(&extra).into_config().expect_err("invalid").to_string();
+        assert!(e.contains(needle), "{extra:?}: {e}");
+        assert!(!e.contains('\n') && !e.contains(".rs:"), "{e}");
+    }
+}
