@@ -87,7 +87,7 @@ pub(crate) fn build(net: &Net, p: &Params, relaxed: bool) -> Built {
     let mut m = Model::default();
     let nv = net.sets.len();
     let d = p.order;
-    let mut flow = |m: &mut Model| {
+    let flow = |m: &mut Model| {
         if relaxed {
             Expr::var(m.new_var())
         } else {
@@ -142,8 +142,23 @@ pub(crate) fn build(net: &Net, p: &Params, relaxed: bool) -> Built {
             m.nonneg(f.clone());
         }
         for v in 0..nv {
-            m.eq0(phi_in[v].plus(&phi_out[v], -1.0));
-            m.nonneg(Expr::constant(1.0).plus(&phi_in[v], -1.0));
+            // Name the sums (φ_v, y_{v,0}, y_{v,d}) once: substituted into
+            // every row of the vertex they would join all its edges into
+            // one dense block of the KKT factor.
+            let phi = Expr::var(m.new_var());
+            m.eq0(phi.plus(&phi_in[v], -1.0));
+            m.eq0(phi.plus(&phi_out[v], -1.0));
+            m.nonneg(Expr::constant(1.0).plus(&phi, -1.0));
+            phi_in[v] = phi;
+            for pt in [&mut first[v], &mut last[v]] {
+                if pt[0].terms.len() > 1 {
+                    let y = new_point(&mut m);
+                    for j in 0..4 {
+                        m.eq0(y[j].plus(&pt[j], -1.0));
+                    }
+                    *pt = y;
+                }
+            }
         }
     }
 

@@ -142,13 +142,14 @@ pub struct GcsResult {
 impl GcsProblem {
     /// Checks shapes, indices and constants; the message names the field.
     pub fn validate(&self) -> Result<(), String> {
-        let finite = |v: f64, what: &str| {
+        // `what` is built only on failure: validation runs on every solve.
+        fn finite(v: f64, what: impl FnOnce() -> String) -> Result<(), String> {
             if v.is_finite() {
                 Ok(())
             } else {
-                Err(format!("{what}: not finite ({v})"))
+                Err(format!("{}: not finite ({v})", what()))
             }
-        };
+        }
         if self.order < 1 || self.order > 12 {
             return Err(format!("order: must be in 1..=12, got {}", self.order));
         }
@@ -179,9 +180,9 @@ impl GcsProblem {
             }
             for (r, row) in s.a.iter().enumerate() {
                 for v in row {
-                    finite(*v, &format!("sets[{i}].A[{r}]"))?;
+                    finite(*v, || format!("sets[{i}].A[{r}]"))?;
                 }
-                finite(s.b[r], &format!("sets[{i}].b[{r}]"))?;
+                finite(s.b[r], || format!("sets[{i}].b[{r}]"))?;
             }
         }
         for (k, &(u, v)) in self.edges.iter().enumerate() {
@@ -190,7 +191,7 @@ impl GcsProblem {
             }
         }
         for v in self.source.point {
-            finite(v, "source.point")?;
+            finite(v, || "source.point".into())?;
         }
         for (name, list) in [
             ("source.sets", &self.source.sets),
@@ -222,7 +223,7 @@ impl GcsProblem {
                 .chain(&t.b)
                 .chain(&t.b_eq)
         {
-            finite(*v, "target")?;
+            finite(*v, || "target".into())?;
         }
         Ok(())
     }
@@ -425,10 +426,11 @@ const RESTRICT_TOL: Tolerances = Tolerances {
 };
 
 /// (cost, control points) of a restriction net, or None.
-fn restrict(p: &GcsProblem, net: &Net) -> Option<(f64, Vec<Vec<[f64; 4]>>)> {
+fn restrict(p: &GcsProblem, net: &Net, iters: &mut u32) -> Option<(f64, Vec<Vec<[f64; 4]>>)> {
     let params = p.params();
     let built = build(net, &params, false);
     let sol = built.model.solve(RESTRICT_TOL);
+    *iters += sol.iterations;
     if sol.outcome != Outcome::Solved {
         return None;
     }
@@ -452,7 +454,7 @@ fn restrict(p: &GcsProblem, net: &Net) -> Option<(f64, Vec<Vec<[f64; 4]>>)> {
 /// solved to full accuracy.
 pub fn solve_restriction(p: &GcsProblem, path: &[usize]) -> Option<(f64, Vec<Vec<[f64; 4]>>)> {
     p.validate().ok()?;
-    restrict(p, &path_net(p, path, None)?)
+    restrict(p, &path_net(p, path, None)?, &mut 0)
 }
 
 /// Size of the relaxation SOCP after pruning (None: no source→target walk
@@ -467,8 +469,29 @@ fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
 
+/// Sizes and counts of one [`solve`], for reports and benchmarks.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SolveStats {
+    /// Sets and edges left after pruning.
+    pub sets: usize,
+    pub edges: usize,
+    pub relaxation: ModelSize,
+    pub relaxation_iterations: u32,
+    /// Milliseconds building the relaxation (inside `relaxation_ms`).
+    pub build_ms: f64,
+    /// Distinct candidate paths and their restriction solves' iterations.
+    pub paths: usize,
+    pub restriction_iterations: u32,
+}
+
 /// Relaxation, rounding, best restriction (see the module docs).
 pub fn solve(p: &GcsProblem) -> GcsResult {
+    solve_with_stats(p).0
+}
+
+/// [`solve`], also returning sizes and iteration counts.
+pub fn solve_with_stats(p: &GcsProblem) -> (GcsResult, SolveStats) {
+    let mut st = SolveStats::default();
     let t0 = Instant::now();
     let mut r = GcsResult {
         status: PlanStatus::Infeasible,
@@ -488,24 +511,29 @@ pub fn solve(p: &GcsProblem) -> GcsResult {
         Some(net) => net,
         None => {
             r.solve_ms = ms(t0);
-            return r;
+            return (r, st);
         }
     };
+    st.sets = net.sets.len();
+    st.edges = net.edges.len();
     let t1 = Instant::now();
     let built = build(&net, &p.params(), true);
+    st.build_ms = ms(t1);
+    st.relaxation = built.model.size();
     let sol = built.model.solve(RELAX_TOL);
+    st.relaxation_iterations = sol.iterations;
     r.relaxation_ms = ms(t1);
     match sol.outcome {
         Outcome::Solved => r.lower_bound = sol.cost_primal.min(sol.cost_dual),
         Outcome::Almost => r.lower_bound = 0.0,
         Outcome::Infeasible => {
             r.solve_ms = ms(t0);
-            return r;
+            return (r, st);
         }
         Outcome::Failed => {
             r.status = PlanStatus::NumericalTrouble;
             r.solve_ms = ms(t0);
-            return r;
+            return (r, st);
         }
     }
     let t2 = Instant::now();
@@ -527,6 +555,25 @@ pub fn solve(p: &GcsProblem) -> GcsResult {
     for ((v, _), f) in net.targets.iter().zip(&built.flow_target) {
         fg.to_target[*v] = Some(f.eval(x));
     }
+    if std::env::var_os("GCS_DEBUG").is_some() {
+        for v in 0..nv {
+            let fin: f64 =
+                fg.out[v].iter().map(|x| x.1).sum::<f64>() + fg.to_target[v].unwrap_or(0.0);
+            let outs: Vec<String> = fg.out[v]
+                .iter()
+                .filter(|x| x.1 > 1e-3)
+                .map(|x| format!("{}:{:.3}", net.ids[x.0], x.1))
+                .collect();
+            eprintln!(
+                "v{} out {:.3} tgt {:?} -> {}",
+                net.ids[v],
+                fin,
+                fg.to_target[v].map(|f| (f * 1e3).round() / 1e3),
+                outs.join(" ")
+            );
+        }
+        eprintln!("sources {:?}", fg.sources);
+    }
     let want = p.options.rounding_paths.max(1) as usize;
     let mut paths: Vec<Vec<usize>> = Vec::new();
     let mut seen: BTreeSet<Vec<usize>> = BTreeSet::new();
@@ -546,12 +593,17 @@ pub fn solve(p: &GcsProblem) -> GcsResult {
         }
     }
     let mut best: Option<(f64, Vec<usize>, Vec<Vec<[f64; 4]>>)> = None;
+    st.paths = paths.len();
     for local in &paths {
         let global: Vec<usize> = local.iter().map(|&v| net.ids[v]).collect();
         let Some(pn) = path_net(p, &global, Some(&net)) else {
             continue;
         };
-        if let Some((c, pts)) = restrict(p, &pn) {
+        let res = restrict(p, &pn, &mut st.restriction_iterations);
+        if std::env::var_os("GCS_DEBUG").is_some() {
+            eprintln!("path {global:?}: {:?}", res.as_ref().map(|r| r.0));
+        }
+        if let Some((c, pts)) = res {
             if best.as_ref().is_none_or(|b| c < b.0) {
                 best = Some((c, global, pts));
             }
@@ -568,5 +620,5 @@ pub fn solve(p: &GcsProblem) -> GcsResult {
         None => r.status = PlanStatus::NumericalTrouble,
     }
     r.solve_ms = ms(t0);
-    r
+    (r, st)
 }

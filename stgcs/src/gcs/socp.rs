@@ -11,6 +11,13 @@ use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 
+fn envf(k: &str, d: f64) -> f64 {
+    std::env::var(k)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(d)
+}
+
 /// Affine expression `Σ coef·x[var] + constant`.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub(crate) struct Expr {
@@ -110,9 +117,6 @@ impl Model {
         self.q.push(0.0);
         self.n - 1
     }
-    pub fn num_vars(&self) -> usize {
-        self.n
-    }
     pub fn add_cost(&mut self, e: &Expr, w: f64) {
         for &(i, c) in &e.terms {
             self.q[i] += w * c;
@@ -191,12 +195,18 @@ impl Model {
             iterations: 0,
         };
         let settings = match DefaultSettingsBuilder::default()
-            .verbose(false)
+            .verbose(std::env::var_os("GCS_VERBOSE").is_some())
             .max_iter(200)
             .tol_gap_abs(tol.gap)
             .tol_gap_rel(tol.gap)
             .tol_feas(tol.feas)
             .max_threads(1)
+            .iterative_refinement_max_iter(envf("GCS_IR", 10.0) as u32)
+            .iterative_refinement_reltol(envf("GCS_IRTOL", 1e-13))
+            .iterative_refinement_abstol(envf("GCS_IRATOL", 1e-12))
+            .static_regularization_constant(envf("GCS_REG", 1e-8))
+            .equilibrate_max_iter(envf("GCS_EQ", 10.0) as u32)
+            .direct_solve_method(std::env::var("GCS_LDL").unwrap_or("auto".into()))
             .build()
         {
             Ok(s) => s,
@@ -207,6 +217,9 @@ impl Model {
             Err(_) => return failed(self.n),
         };
         solver.solve();
+        if std::env::var_os("GCS_VERBOSE").is_some() {
+            eprintln!("linsolver: {:?}", solver.info.linsolver);
+        }
         let outcome = match solver.solution.status {
             SolverStatus::Solved => Outcome::Solved,
             SolverStatus::AlmostSolved => Outcome::Almost,
