@@ -26,7 +26,7 @@ and writes SVG pictures into DIR.
                      still running (repeatable): a crash-fault experiment. Its
                      tasks must go to the survivors for the run to count.
   --timeout S        agents give up after S seconds without agreement
-                     [default: 300: paper-exp1's planning alone takes ~2 min];
+                     [default: 300; ST-GCS planning can take minutes];
                      the runner stops everything S+30 s in.
   --no-build         use the binaries in the target dir as they are
   --no-pictures      skip the SVGs
