@@ -199,3 +199,40 @@ fn scorers_are_send_and_any_scorer_follows_the_planner_setting() {
     assert_eq!(plans.len(), 1);
     assert_eq!(sc.stats().solves, 1);
 }
+
+/// Paper experiment 1 (one agent, three rooftop tasks, seven moving
+/// obstacles): the paper reports the order East, West, North.
+#[test]
+#[ignore = "about 7 s in release, minutes in debug: cargo test -p cbba --release -- --ignored"]
+fn paper_exp1_single_agent_order_and_verified_trajectory() {
+    let s = scenario::Scenario::load(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../configs/paper-exp1.toml"
+    ))
+    .unwrap();
+    let g = graph(&s);
+    let mut sc = scorer(&s, 0, &g);
+    let mut a = CbbaAgent::new(AgentConfig::from_scenario(&s, 0).unwrap()).unwrap();
+    a.build_bundle(&mut sc);
+    let names: Vec<&str> = a.path().iter().map(|&j| s.tasks[j].name.as_str()).collect();
+    assert_eq!(names, ["East", "West", "North"]);
+    let c = a.committed(&mut sc);
+    let plans = sc.leg_plans(a.path()).unwrap();
+    let curves: Vec<_> = plans
+        .iter()
+        .flat_map(|p| p.control_points.iter().cloned())
+        .collect();
+    let visits: Vec<_> = a
+        .path()
+        .iter()
+        .zip(&c.arrivals)
+        .map(|(&j, &t)| (Target::from_task(&s.tasks[j]), t))
+        .collect();
+    let rep = stgcs::verify::verify_trajectory(&s, 0, &curves, &visits);
+    assert!(rep.ok(), "{:?}", rep.violations);
+    println!(
+        "exp1: {names:?} arrivals {:?} stats {:?}",
+        c.arrivals,
+        sc.stats()
+    );
+}
