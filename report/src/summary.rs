@@ -6,8 +6,8 @@
 //! it is complete, and every committed trajectory passes the verifier.
 //!
 //! A survivor with status `split` counts as finished when every agent it
-//! could not reach was killed (a peer killed before its first message looks
-//! like a partition from inside).
+//! could not reach was killed (a peer killed before it was heard, or whose
+//! token vanished while it was quiet, looks like a partition from inside).
 //!
 //! * **Agreed**: every survivor has a result, all digests are equal and all
 //!   task views (winner and bid per task) are equal.
@@ -370,10 +370,11 @@ pub fn summarize(
             Outcome::Split => {
                 let u = result.map(|r| r.unreachable.clone()).unwrap_or_default();
                 if u.iter().all(|k| info.killed.contains(k)) {
-                    // A peer killed before anyone heard it looks like a
-                    // partition to the survivors; finishing without it is right.
+                    // A killed peer whose token went while it was (nearly)
+                    // unheard looks like a partition from inside; finishing
+                    // without it is right.
                     notes.push(format!(
-                        "{label}: finished without agents {u:?}, killed before they were heard"
+                        "{label}: finished split from agents {u:?}, which were killed (counted unreachable, not dead)"
                     ));
                 } else {
                     problems.push(format!("{label}: finished split, agents {u:?} unreachable"))

@@ -497,10 +497,7 @@ fn split_from_a_killed_agent_only_is_finished() {
     };
     let sum = summarize(&s, &files, &killed);
     assert!(sum.ok, "{:?}", sum.problems);
-    assert!(sum
-        .notes
-        .iter()
-        .any(|n| n.contains("killed before they were heard")));
+    assert!(sum.notes.iter().any(|n| n.contains("which were killed")));
     // Unreachable but not killed: a real split.
     r0.unreachable = vec![1, 2];
     let files = vec![
