@@ -9,8 +9,27 @@ use rand_chacha::ChaCha8Rng;
 use stgcs::WorldGraph;
 
 fn check_exact(sc: &scenario::Scenario, samples: usize, seed: u64) -> (usize, usize) {
+    let g = WorldGraph::build(sc, sc.agents[0].radius).expect("graph");
+    check_exact_in(sc, &g, samples, seed)
+}
+
+/// The exp1 graph, built once for the tests of this file (it is the slow one).
+fn exp1() -> &'static (scenario::Scenario, WorldGraph) {
+    static G: std::sync::OnceLock<(scenario::Scenario, WorldGraph)> = std::sync::OnceLock::new();
+    G.get_or_init(|| {
+        let sc = common::load("paper-exp1.toml");
+        let g = WorldGraph::build(&sc, sc.agents[0].radius).expect("graph");
+        (sc, g)
+    })
+}
+
+fn check_exact_in(
+    sc: &scenario::Scenario,
+    g: &WorldGraph,
+    samples: usize,
+    seed: u64,
+) -> (usize, usize) {
     let r = sc.agents[0].radius;
-    let g = WorldGraph::build(sc, r).expect("graph");
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let (mut free_n, mut blocked_n) = (0, 0);
     for _ in 0..samples {
@@ -49,8 +68,8 @@ fn check_exact(sc: &scenario::Scenario, samples: usize, seed: u64) -> (usize, us
 
 #[test]
 fn paper_exp1_is_covered_exactly() {
-    let sc = common::load("paper-exp1.toml");
-    let (f, b) = check_exact(&sc, 20_000, 11);
+    let (sc, g) = exp1();
+    let (f, b) = check_exact_in(sc, g, 20_000, 11);
     assert!(
         f > 10_000 && b > 100,
         "free {f} blocked {b}: the sample must see both"
@@ -117,8 +136,7 @@ fn random_worlds_are_covered_exactly() {
 
 #[test]
 fn contacts_are_shared_facets_with_consistent_normals() {
-    let sc = common::load("paper-exp1.toml");
-    let g = WorldGraph::build(&sc, 0.5).unwrap();
+    let (_, g) = exp1();
     assert!(g.num_sets() > 50 && g.contacts().len() > g.num_sets());
     for c in g.contacts() {
         // The normal is a row of u and its negation a row of v.
