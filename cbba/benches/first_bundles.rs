@@ -106,6 +106,50 @@ fn main() {
         median(times)
     );
 
+    // The baseline: allocate with straight-line bids, then fly that
+    // allocation with real ST-GCS legs (what the paper argues against).
+    {
+        let n = s.agents.len();
+        let agents = (0..n)
+            .map(|i| CbbaAgent::new(AgentConfig::from_scenario(&s, i).unwrap()).unwrap())
+            .collect();
+        let scorers = (0..n)
+            .map(|i| StraightLineScorer::from_scenario(&s, i).unwrap())
+            .collect();
+        let cfg = cbba::sim::SimConfig::new(
+            cbba::sim::adjacency(&s.comms.topology, n).unwrap(),
+            s.mission.seed,
+        );
+        let mut net = cbba::sim::SimNetwork::new(agents, scorers, cfg).unwrap();
+        let out = net.run();
+        let mut flown = Vec::new();
+        let mut believed = Vec::new();
+        let mut desc = Vec::new();
+        for i in 0..n {
+            let a = &net.agents[i];
+            believed.push(a.committed(&mut net.scorers[i]));
+            let mut st = StgcsScorer::from_scenario(&s, i, graph.clone()).unwrap();
+            let c = a.committed(&mut st);
+            let names: Vec<&str> = a.path().iter().map(|&j| s.tasks[j].name.as_str()).collect();
+            desc.push(format!(
+                "{i}: {names:?}{}",
+                if c.feasible {
+                    ""
+                } else {
+                    " (infeasible when flown)"
+                }
+            ));
+            flown.push(c);
+        }
+        println!(
+            "straight-line allocation (agreed {}): {}; believed duration {:.2} s, flown with ST-GCS {:.2} s",
+            out.agreed,
+            desc.join(", "),
+            cbba::mission_duration(&believed),
+            cbba::mission_duration(&flown)
+        );
+    }
+
     // paper-exp1: one agent, three tasks, seven moving obstacles.
     let path1 = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs/paper-exp1.toml");
     let s1 = scenario::Scenario::load(path1).expect("paper-exp1 loads");
