@@ -96,6 +96,10 @@ fi
 [[ "$TIMEOUT" =~ ^[0-9]+([.][0-9]+)?$ ]] && awk -v t="$TIMEOUT" 'BEGIN{exit !(t>0)}' \
     || die "--timeout $TIMEOUT: not a positive number of seconds"
 
+for k in "${KILLS[@]+"${KILLS[@]}"}"; do
+    [[ "$k" =~ ^[0-9]+@[0-9]+([.][0-9]+)?$ ]] || die "--kill $k: expected ID@SECONDS, e.g. 1@3.5"
+done
+
 TARGET="${CARGO_TARGET_DIR:-$ROOT/target}"
 [[ "$TARGET" = /* ]] || TARGET="$ROOT/$TARGET"
 BIN="$TARGET/release"
