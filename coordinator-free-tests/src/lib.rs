@@ -168,6 +168,10 @@ fn cargo_artifact(args: &[&str]) -> std::result::Result<Option<PathBuf>, String>
         .stdin(Stdio::null())
         .output()
         .map_err(|e| format!("cannot run {}: {e}", Path::new(&cargo).display()))?;
+    // Kept for post-mortems: what the nested cargo compiled and why it took long.
+    let log = target_dir().join("tmp").join("cfst-nested-cargo.log");
+    let _ = std::fs::create_dir_all(target_dir().join("tmp"));
+    let _ = std::fs::write(&log, &out.stderr);
     if !out.status.success() {
         let err = String::from_utf8_lossy(&out.stderr);
         let tail: Vec<&str> = err.lines().rev().take(30).collect();
