@@ -16,7 +16,9 @@ messages). Then `cbba-report sweep` writes
   DIR/sweep.csv   one row per run: loss, delay_ms, seed, converged (every
                   agent finished with status done), agreed, complete, ok (the
                   run-mission verdict), convergence_time_s (latest agent's
-                  last state change), messages sent/received, netem drops,
+                  last state change), agreement_time_s (latest agent's
+                  "every agent converged" log line: when the team knew),
+                  messages sent/received, netem drops,
                   tasks completed, wall time, reason if not ok
   DIR/sweep.svg   convergence time against loss, one line per delay (means
                   over converged runs, dots per run, red crosses for runs

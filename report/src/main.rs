@@ -138,6 +138,7 @@ fn run(cli: Cli) -> report::Result<ExitCode> {
                 exit_codes: exits.into_iter().collect::<BTreeMap<_, _>>(),
                 wall_time_s: wall_time,
                 netem_spec: netem,
+                agreed_after_s: Default::default(),
             };
             let summary = report::summarize_dir(&scenario, &out, &info)?;
             let path = report::write_summary(&out, &summary)?;

@@ -57,6 +57,9 @@ pub struct RunInfo {
     pub wall_time_s: Option<f64>,
     /// The `--netem` spec given to every agent.
     pub netem_spec: Option<String>,
+    /// Per agent: seconds after its start at which its log last said every
+    /// agent converged on its digest ([`agreement_times`]).
+    pub agreed_after_s: BTreeMap<usize, f64>,
 }
 
 /// One agent file as found on disk.
@@ -152,6 +155,8 @@ pub struct AgentSummary {
     pub gcs_solves: u64,
     pub cache_hits: u64,
     pub converged_after_s: Option<f64>,
+    /// When it knew every agent agreed (from its log; see [`agreement_times`]).
+    pub agreed_after_s: Option<f64>,
     pub wall_time_s: Option<f64>,
     pub digest: Option<String>,
     pub dead: Vec<usize>,
@@ -215,8 +220,13 @@ pub struct Summary {
     pub complete: bool,
     pub verification: Verification,
     pub separation: Option<Separation>,
-    /// Latest `converged_after_s` among survivors (s).
+    /// Latest `converged_after_s` among survivors (s): the last change of
+    /// any agent's state.
     pub convergence_time_s: Option<f64>,
+    /// Latest `agreed_after_s` among survivors (s): when the last of them
+    /// knew the team agreed (the quiet period after the last change and the
+    /// gossip round). `None` unless every survivor's log has the marker.
+    pub agreement_time_s: Option<f64>,
     pub messages_sent: u64,
     pub messages_received: u64,
     pub messages_rejected: u64,
@@ -302,12 +312,51 @@ pub fn read_agent_file(scenario: &Scenario, dir: &Path, id: usize) -> AgentFile 
     }
 }
 
-/// Reads every agent's file from `dir` and summarises the run.
+/// The log marker of `cbba-agent` when it knows every agent converged on
+/// its digest; the line ends with `after_s=<seconds since its start>`.
+pub const AGREED_MARKER: &str = "every agent converged on our digest";
+
+/// For each agent with a log `<dir>/agent-<id>.log`, the `after_s` of the
+/// last [`AGREED_MARKER`] line (the last, because a state change after
+/// agreement resumes the auction). Unreadable logs are skipped.
+pub fn agreement_times(dir: &Path, n: usize) -> BTreeMap<usize, f64> {
+    let mut out = BTreeMap::new();
+    for id in 0..n {
+        let Ok(text) = std::fs::read_to_string(dir.join(format!("agent-{id}.log"))) else {
+            continue;
+        };
+        let last = text
+            .lines()
+            .rev()
+            .filter(|l| l.contains(AGREED_MARKER))
+            .find_map(|l| {
+                let t: f64 = l
+                    .rsplit("after_s=")
+                    .next()?
+                    .split_whitespace()
+                    .next()?
+                    .parse()
+                    .ok()?;
+                t.is_finite().then_some(t)
+            });
+        if let Some(t) = last {
+            out.insert(id, t);
+        }
+    }
+    out
+}
+
+/// Reads every agent's file (and log, for [`agreement_times`]) from `dir`
+/// and summarises the run.
 pub fn summarize_dir(scenario: &Scenario, dir: &Path, info: &RunInfo) -> crate::Result<Summary> {
     let files: Vec<AgentFile> = (0..scenario.agents.len())
         .map(|id| read_agent_file(scenario, dir, id))
         .collect();
-    summarize(scenario, &files, info)
+    let mut info = info.clone();
+    if info.agreed_after_s.is_empty() {
+        info.agreed_after_s = agreement_times(dir, scenario.agents.len());
+    }
+    summarize(scenario, &files, &info)
 }
 
 /// The merge: `files[id]` is agent `id`'s file.
@@ -403,6 +452,7 @@ pub fn summarize(
             gcs_solves: c.gcs_solves,
             cache_hits: c.cache_hits,
             converged_after_s: result.map(|r| r.converged_after_s),
+            agreed_after_s: info.agreed_after_s.get(&id).copied().filter(|_| !killed),
             wall_time_s: result.map(|r| r.wall_time_s),
             digest: result.map(|r| r.digest.clone()),
             dead: result.map(|r| r.dead.clone()).unwrap_or_default(),
@@ -657,6 +707,15 @@ pub fn summarize(
                 .fold(0.0, f64::max),
         )
     };
+    let agreement_time_s = if alive.is_empty() {
+        None
+    } else {
+        alive
+            .iter()
+            .map(|r| info.agreed_after_s.get(&r.id).copied())
+            .collect::<Option<Vec<f64>>>()
+            .map(|v| v.into_iter().fold(0.0, f64::max))
+    };
     Ok(Summary {
         mission: scenario.mission.name.clone(),
         mission_hash: format!("{:016x}", scenario.mission_hash()),
@@ -683,6 +742,7 @@ pub fn summarize(
         verification: ver,
         separation,
         convergence_time_s,
+        agreement_time_s,
         wall_time_s,
         problems,
         notes,

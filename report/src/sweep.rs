@@ -28,6 +28,8 @@ pub struct SweepRow {
     pub ok: bool,
     /// Latest `converged_after_s` (s).
     pub convergence_time_s: Option<f64>,
+    /// Latest `agreed_after_s` (s), from the agents' logs.
+    pub agreement_time_s: Option<f64>,
     pub messages_sent: u64,
     pub messages_received: u64,
     pub netem_dropped: u64,
@@ -38,7 +40,7 @@ pub struct SweepRow {
 }
 
 /// CSV header of [`to_csv`].
-pub const CSV_HEADER: &str = "loss,delay_ms,seed,converged,agreed,complete,ok,convergence_time_s,messages_sent,messages_received,netem_dropped,completed,total_tasks,wall_time_s,reason";
+pub const CSV_HEADER: &str = "loss,delay_ms,seed,converged,agreed,complete,ok,convergence_time_s,agreement_time_s,messages_sent,messages_received,netem_dropped,completed,total_tasks,wall_time_s,reason";
 
 /// Parses `loss<L>_delay<D>_seed<S>`.
 pub fn parse_run_name(name: &str) -> Option<(f64, f64, u64)> {
@@ -67,6 +69,7 @@ pub fn read_run(dir: &Path) -> Result<SweepRow> {
         complete: false,
         ok: false,
         convergence_time_s: None,
+        agreement_time_s: None,
         messages_sent: 0,
         messages_received: 0,
         netem_dropped: 0,
@@ -97,6 +100,7 @@ pub fn read_run(dir: &Path) -> Result<SweepRow> {
     row.complete = s.complete;
     row.ok = s.ok;
     row.convergence_time_s = s.convergence_time_s.filter(|_| row.converged);
+    row.agreement_time_s = s.agreement_time_s.filter(|_| row.converged);
     row.messages_sent = s.messages_sent;
     row.messages_received = s.messages_received;
     row.netem_dropped = s.netem_dropped;
@@ -123,7 +127,7 @@ pub fn to_csv(rows: &[SweepRow]) -> String {
     for r in rows {
         let _ = writeln!(
             o,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.loss,
             r.delay_ms,
             r.seed,
@@ -132,6 +136,7 @@ pub fn to_csv(rows: &[SweepRow]) -> String {
             r.complete,
             r.ok,
             opt(r.convergence_time_s),
+            opt(r.agreement_time_s),
             r.messages_sent,
             r.messages_received,
             r.netem_dropped,

@@ -153,12 +153,12 @@ pub fn render(s: &Summary) -> String {
     // Totals.
     let _ = writeln!(
         o,
-        "tasks {}/{}   mission duration {:.2} s   convergence {}   wall {:.1} s",
+        "tasks {}/{}   mission duration {:.2} s   convergence {} (agreement known {})   wall {:.1} s",
         s.completed,
         s.total_tasks,
         s.mission_duration,
-        s.convergence_time_s
-            .map_or("-".into(), |c| format!("{c:.2} s")),
+        s.convergence_time_s.map_or("-".into(), |c| format!("{c:.2} s")),
+        s.agreement_time_s.map_or("-".into(), |c| format!("{c:.2} s")),
         s.wall_time_s
     );
     let _ = writeln!(

@@ -603,9 +603,23 @@ fn table_pictures_and_summary_file() {
         )
         .unwrap();
     }
+    // Agent logs with the agreement marker (the last one counts).
+    for (id, t) in [(0, "1.25"), (1, "2.5"), (2, "0.75")] {
+        let line = |x: &str| {
+            format!("2026-12-12T17:16:37.870808Z  INFO agent::runtime: {} digest=\"cf23\" after_s={x}\n", report::AGREED_MARKER)
+        };
+        std::fs::write(
+            dir.join(format!("agent-{id}.log")),
+            line("0.1") + "other line\n" + &line(t),
+        )
+        .unwrap();
+    }
     let sum = report::summarize_dir(&s, &dir, &RunInfo::default()).unwrap();
     assert!(sum.ok, "{:?}", sum.problems);
+    assert_eq!(sum.agents[1].agreed_after_s, Some(2.5));
+    assert_eq!(sum.agreement_time_s, Some(2.5));
     let table = report::render_table(&sum);
+    assert!(table.contains("(agreement known 2.50 s)"), "{table}");
     assert!(table.contains("0 a0"), "{table}");
     assert!(table.contains("T0 @ "));
     assert!(table.contains("Mover (moving)"));
@@ -677,7 +691,12 @@ fn sweep_rows_csv_and_plot() {
     let root = tmp("sweep");
     let ok_dir = root.join("loss0.1_delay50_seed2");
     std::fs::create_dir_all(&ok_dir).unwrap();
-    let sum = summarize(&s, &loaded(good(&s)), &RunInfo::default());
+    let info = RunInfo {
+        agreed_after_s: [(0, 1.5), (1, 1.25), (2, 1.0)].into(),
+        ..RunInfo::default()
+    };
+    let sum = summarize(&s, &loaded(good(&s)), &info);
+    assert_eq!(sum.agreement_time_s, Some(1.5));
     report::write_summary(&ok_dir, &sum).unwrap();
     let bad_dir = root.join("loss0.5_delay200_seed1");
     std::fs::create_dir_all(&bad_dir).unwrap();
@@ -700,7 +719,7 @@ fn sweep_rows_csv_and_plot() {
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(lines[0], report::CSV_HEADER);
     assert!(
-        lines[1].starts_with("0.1,50,2,true,true,true,true,3.000,33,"),
+        lines[1].starts_with("0.1,50,2,true,true,true,true,3.000,1.500,33,"),
         "{}",
         lines[1]
     );
