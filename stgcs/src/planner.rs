@@ -423,6 +423,13 @@ impl Planner {
             leg.plan.control_points = cps;
         } else if trouble {
             leg.plan.status = PlanStatus::NumericalTrouble;
+            // No certified relaxation bound: the obstacle-free cost is one.
+            leg.plan.lower_bound = c_free;
+        }
+        if leg.plan.status == PlanStatus::Solved && !leg.plan.lower_bound.is_finite() {
+            // The confirming relaxation gave no bound (numerics): fall back
+            // to the obstacle-free cost, a valid bound on every leg.
+            leg.plan.lower_bound = c_free;
         }
         if let Some(r) = leg.result.as_mut() {
             if leg.plan.status == PlanStatus::Solved {

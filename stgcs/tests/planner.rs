@@ -24,9 +24,10 @@ fn check_verified(sc: &scenario::Scenario, plan: &stgcs::Plan, target: &Target) 
     let rep =
         verify::verify_trajectory(sc, 0, &plan.control_points, &[(*target, plan.arrival_time)]);
     assert!(rep.ok(), "verifier: {:?}", rep.violations);
-    // The plan's cost is a real cost: above its own lower bound.
+    // The plan's cost is a real cost: above its own lower bound (up to the
+    // interior-point solver's accuracy).
     assert!(
-        plan.lower_bound <= plan.cost + 1e-6,
+        plan.lower_bound <= plan.cost * (1.0 + 1e-6) + 1e-9,
         "lb {} > cost {}",
         plan.lower_bound,
         plan.cost
