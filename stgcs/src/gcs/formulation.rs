@@ -1,19 +1,17 @@
-//! The vertex-centred GCS program, relaxed (flows in [0, 1]) or restricted
-//! to one path (every flow fixed to 1).
+//! The two programs over a pruned graph: the edge-copy relaxation (flows in
+//! [0, 1]) and a path's restriction (every flow fixed to 1).
 //!
-//! Variables: a flow φ_e and a perspective junction point w_e ∈ R⁴ per edge
-//! (φ_e·(X_u ∩ X_v), the point where the curve leaves u and enters v), and
-//! per vertex only the interior control points y_{v,1..d−1} ∈ φ_v X_v. The
-//! end points are substituted: y_{v,0} = Σ_in w_e, y_{v,d} = Σ_out w_e (on
-//! source edges w_e = φ_e·source); they lie in φ_v X_v because each w_e
-//! does and the perspective cone is convex. Every cost term and the speed
-//! cone are positively homogeneous, so their perspectives are themselves;
-//! only A y ≤ φ b and Δτ ≥ φ·min_dt carry the flow. Time cost telescopes
-//! along edges. With flows fixed to 1 on a path this is exactly that path's
-//! convex restriction; with flows free it is a relaxation (every path is a
-//! feasible point), so its optimum is a lower bound. It is weaker than the
-//! per-edge formulation of Marcucci et al. (one curve copy per vertex, not
-//! per edge) but several times smaller.
+//! Both are homogeneous: every cost term and the speed cone are positively
+//! homogeneous, so a perspective copy (y = φ·x) keeps them as they are; only
+//! set membership (A y ≤ φ b) and Δτ ≥ φ·min_dt carry the flow.
+//!
+//! **Restriction** (path i₁..i_K): per edge a junction point w_e ∈ X_u ∩ X_v
+//! (shared by both curves, so continuity is by construction), the first
+//! point fixed to the source, per set only the interior control points as
+//! variables; the junction's rows are the reduced rows of X_u ∩ X_v (a
+//! shared face is one equality).
+//!
+//! **Relaxation** ([`build_edge_relaxation`]): see there.
 
 use super::poly::{dot, Poly};
 use super::socp::{Expr, Model};
@@ -83,17 +81,11 @@ fn member(m: &mut Model, poly: &Poly, y: &P4, phi: &Expr) {
     }
 }
 
-pub(crate) fn build(net: &Net, p: &Params, relaxed: bool) -> Built {
+pub(crate) fn build_restriction(net: &Net, p: &Params) -> Built {
     let mut m = Model::default();
     let nv = net.sets.len();
     let d = p.order;
-    let flow = |m: &mut Model| {
-        if relaxed {
-            Expr::var(m.new_var())
-        } else {
-            Expr::constant(1.0)
-        }
-    };
+    let flow = |_: &mut Model| Expr::constant(1.0);
     let flow_edge: Vec<Expr> = net.edges.iter().map(|_| flow(&mut m)).collect();
     let flow_source: Vec<Expr> = net.sources.iter().map(|_| flow(&mut m)).collect();
     let flow_target: Vec<Expr> = net.targets.iter().map(|_| flow(&mut m)).collect();
@@ -132,36 +124,6 @@ pub(crate) fn build(net: &Net, p: &Params, relaxed: bool) -> Built {
         }
     }
 
-    if relaxed {
-        let mut total = Expr::constant(-1.0);
-        for f in &flow_source {
-            total.add(f, 1.0);
-        }
-        m.eq0(total);
-        for f in flow_edge.iter().chain(&flow_source).chain(&flow_target) {
-            m.nonneg(f.clone());
-        }
-        for v in 0..nv {
-            // Name the sums (φ_v, y_{v,0}, y_{v,d}) once: substituted into
-            // every row of the vertex they would join all its edges into
-            // one dense block of the KKT factor.
-            let phi = Expr::var(m.new_var());
-            m.eq0(phi.plus(&phi_in[v], -1.0));
-            m.eq0(phi.plus(&phi_out[v], -1.0));
-            m.nonneg(Expr::constant(1.0).plus(&phi, -1.0));
-            phi_in[v] = phi;
-            for pt in [&mut first[v], &mut last[v]] {
-                if pt[0].terms.len() > 1 {
-                    let y = new_point(&mut m);
-                    for j in 0..4 {
-                        m.eq0(y[j].plus(&pt[j], -1.0));
-                    }
-                    *pt = y;
-                }
-            }
-        }
-    }
-
     let mut points = Vec::with_capacity(nv);
     for v in 0..nv {
         let phi = &phi_in[v];
@@ -173,44 +135,7 @@ pub(crate) fn build(net: &Net, p: &Params, relaxed: bool) -> Built {
             pts.push(y);
         }
         pts.push(last[v].clone());
-        for i in 0..d {
-            let diff: Vec<Expr> = (0..4)
-                .map(|j| pts[i + 1][j].plus(&pts[i][j], -1.0))
-                .collect();
-            let dt = &diff[3];
-            m.nonneg(dt.plus(phi, -p.min_dt));
-            if p.w_dist > 0.0 {
-                // ‖Δs‖ ≤ r ≤ v_max Δτ: the same set as the speed cone, and
-                // r is the distance epigraph.
-                let r = Expr::var(m.new_var());
-                m.add_cost(&r, p.w_dist);
-                m.nonneg(dt.scaled(p.max_speed).plus(&r, -1.0));
-                m.soc(vec![r, diff[0].clone(), diff[1].clone(), diff[2].clone()]);
-            } else {
-                m.soc(vec![
-                    dt.scaled(p.max_speed),
-                    diff[0].clone(),
-                    diff[1].clone(),
-                    diff[2].clone(),
-                ]);
-            }
-        }
-        if p.w_smooth > 0.0 {
-            for i in 0..d.saturating_sub(1) {
-                let q = Expr::var(m.new_var());
-                m.add_cost(&q, p.w_smooth);
-                let mut cone = vec![q];
-                for j in 0..3 {
-                    let mut e = pts[i + 2][j].clone();
-                    e.add(&pts[i + 1][j], -2.0);
-                    e.add(&pts[i][j], 1.0);
-                    cone.push(e);
-                }
-                m.soc(cone);
-            }
-        }
-        m.add_cost(&pts[d][3], p.w_time);
-        m.add_cost(&pts[0][3], -p.w_time);
+        curve_rows(&mut m, p, &pts, phi);
         points.push(pts);
     }
     Built {
@@ -241,4 +166,161 @@ pub(crate) fn curve_cost(p: &Params, c: &[[f64; 4]]) -> f64 {
         smooth += dot(&s, &s).sqrt();
     }
     p.w_time * (c[n - 1][3] - c[0][3]) + p.w_dist * dist + p.w_smooth * smooth
+}
+
+/// The edge-copy relaxation: one perspective copy of the head's curve per
+/// edge (and per source edge), entered through that edge, instead of one
+/// aggregated curve per set. Each copy is a curve in its own right (speed,
+/// min_dt, monotone time, membership scaled by its own flow), so flow can
+/// no longer circulate by averaging early and late passes through a set;
+/// copies meet only at the junctions, Σ_in z_e[d] = Σ_out z_e'[0] per set.
+/// Still a relaxation (a path is the point with its edges' flows 1 and the
+/// path's curves as copies), still homogeneous costs; larger but much
+/// tighter than one aggregated (vertex) curve per set, which measured 1-37 %
+/// rounding gaps on exp1 legs against 0.05-2 % for this form.
+pub(crate) fn build_edge_relaxation(net: &Net, p: &Params) -> Built {
+    let mut m = Model::default();
+    let nv = net.sets.len();
+    let d = p.order;
+    let flow_edge: Vec<Expr> = net.edges.iter().map(|_| Expr::var(m.new_var())).collect();
+    let flow_source: Vec<Expr> = net.sources.iter().map(|_| Expr::var(m.new_var())).collect();
+    let flow_target: Vec<Expr> = net.targets.iter().map(|_| Expr::var(m.new_var())).collect();
+
+    let mut phi_in = vec![Expr::default(); nv];
+    let mut phi_out = vec![Expr::default(); nv];
+    // Junction balance per set: Σ exits of copies in v − Σ entries of copies leaving v.
+    let mut balance: Vec<P4> = (0..nv)
+        .map(|_| std::array::from_fn(|_| Expr::default()))
+        .collect();
+
+    let mut total = Expr::constant(-1.0);
+    for f in &flow_source {
+        total.add(f, 1.0);
+    }
+    m.eq0(total);
+    for f in flow_edge.iter().chain(&flow_source).chain(&flow_target) {
+        m.nonneg(f.clone());
+    }
+
+    // (head, flow, entry point) of every copy.
+    let mut copies: Vec<(usize, Expr, P4)> = Vec::new();
+    for (k, &v) in net.sources.iter().enumerate() {
+        let f = flow_source[k].clone();
+        let start: P4 = std::array::from_fn(|j| f.scaled(net.source_point[j]));
+        phi_in[v].add(&f, 1.0);
+        copies.push((v, f, start));
+    }
+    for (k, e) in net.edges.iter().enumerate() {
+        let f = flow_edge[k].clone();
+        let w = new_point(&mut m);
+        member(&mut m, &e.junction, &w, &f);
+        phi_in[e.v].add(&f, 1.0);
+        phi_out[e.u].add(&f, 1.0);
+        for j in 0..4 {
+            balance[e.u][j].add(&w[j], -1.0);
+        }
+        copies.push((e.v, f, w));
+    }
+    for (k, (v, poly)) in net.targets.iter().enumerate() {
+        let f = &flow_target[k];
+        let w = new_point(&mut m);
+        member(&mut m, poly, &w, f);
+        phi_out[*v].add(f, 1.0);
+        for j in 0..4 {
+            balance[*v][j].add(&w[j], -1.0);
+        }
+    }
+    for v in 0..nv {
+        m.eq0(phi_in[v].plus(&phi_out[v], -1.0));
+        m.nonneg(Expr::constant(1.0).plus(&phi_in[v], -1.0));
+    }
+    two_cycle_cuts(&mut m, net, &flow_edge, &phi_in);
+
+    for (v, phi, start) in copies {
+        let mut pts: Vec<P4> = Vec::with_capacity(d + 1);
+        pts.push(start);
+        for _ in 1..=d {
+            let y = new_point(&mut m);
+            member(&mut m, &net.sets[v], &y, &phi);
+            pts.push(y);
+        }
+        for j in 0..4 {
+            balance[v][j].add(&pts[d][j], 1.0);
+        }
+        curve_rows(&mut m, p, &pts, &phi);
+    }
+    for b in balance {
+        for e in b {
+            m.eq0(e);
+        }
+    }
+    Built {
+        model: m,
+        flow_edge,
+        flow_source,
+        flow_target,
+        points: Vec::new(),
+    }
+}
+
+/// 2-cycle cuts: a simple path uses at most one of u→v and v→u, and only
+/// if it visits both: φ_uv + φ_vu ≤ φ_u, φ_v.
+fn two_cycle_cuts(m: &mut Model, net: &Net, flow_edge: &[Expr], phi_in: &[Expr]) {
+    let idx: std::collections::BTreeMap<(usize, usize), usize> = net
+        .edges
+        .iter()
+        .enumerate()
+        .map(|(k, e)| ((e.u, e.v), k))
+        .collect();
+    for (&(u, v), &k) in &idx {
+        if u < v {
+            if let Some(&k2) = idx.get(&(v, u)) {
+                let both = flow_edge[k].plus(&flow_edge[k2], 1.0);
+                m.nonneg(phi_in[u].plus(&both, -1.0));
+                m.nonneg(phi_in[v].plus(&both, -1.0));
+            }
+        }
+    }
+}
+
+/// Speed, min_dt, distance, smoothness and time-cost rows of one
+/// (perspective) curve.
+fn curve_rows(m: &mut Model, p: &Params, pts: &[P4], phi: &Expr) {
+    let d = pts.len() - 1;
+    for i in 0..d {
+        let diff: Vec<Expr> = (0..4)
+            .map(|j| pts[i + 1][j].plus(&pts[i][j], -1.0))
+            .collect();
+        let dt = &diff[3];
+        m.nonneg(dt.plus(phi, -p.min_dt));
+        if p.w_dist > 0.0 {
+            let r = Expr::var(m.new_var());
+            m.add_cost(&r, p.w_dist);
+            m.nonneg(dt.scaled(p.max_speed).plus(&r, -1.0));
+            m.soc(vec![r, diff[0].clone(), diff[1].clone(), diff[2].clone()]);
+        } else {
+            m.soc(vec![
+                dt.scaled(p.max_speed),
+                diff[0].clone(),
+                diff[1].clone(),
+                diff[2].clone(),
+            ]);
+        }
+    }
+    if p.w_smooth > 0.0 {
+        for i in 0..d.saturating_sub(1) {
+            let q = Expr::var(m.new_var());
+            m.add_cost(&q, p.w_smooth);
+            let mut cone = vec![q];
+            for j in 0..3 {
+                let mut e = pts[i + 2][j].clone();
+                e.add(&pts[i + 1][j], -2.0);
+                e.add(&pts[i][j], 1.0);
+                cone.push(e);
+            }
+            m.soc(cone);
+        }
+    }
+    m.add_cost(&pts[d][3], p.w_time);
+    m.add_cost(&pts[0][3], -p.w_time);
 }

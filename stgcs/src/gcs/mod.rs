@@ -9,16 +9,19 @@
 //! Δτ_i ≥ min_dt; cost Σ w_t Δτ + w_d Σ‖Δs‖ + w_s Σ‖Δ²s‖.
 //!
 //! **Solve.** (1) Prune sets not on any source→target walk and edges whose
-//! junction X_u ∩ X_v is empty. (2) One Clarabel SOCP: the convex relaxation
-//! of the shortest-path program in a vertex-centred perspective formulation
-//! (see `formulation`): flows φ_e ∈ [0, 1], conservation, in-flow ≤ 1,
-//! perspective junction points per edge and interior control points per
-//! set. Its optimum is `lower_bound`. (3) Rounding: the greedy max-flow path
-//! and then seeded random flow-weighted depth-first walks (ChaCha8 from
-//! `options.seed`), up to `rounding_paths` distinct paths in at most
-//! `rounding_trials` walks; each path's convex restriction (the same
-//! program with flows fixed to 1) is solved and the cheapest kept; `cost`
-//! is recomputed from its control points by the spec's definition.
+//! junction X_u ∩ X_v is empty (reduced H-rows: a shared face becomes one
+//! equality). (2) One Clarabel SOCP, the convex relaxation of the
+//! shortest-path program in perspective form (Marcucci et al. 2023): flows
+//! φ_e ∈ [0, 1] with conservation, in-flow ≤ 1 and 2-cycle cuts; per edge a
+//! perspective copy of the head set's curve (membership A y ≤ φ b, speed
+//! cones, Δτ ≥ φ min_dt, cost epigraphs), copies meeting at the sets'
+//! junctions (see `formulation`). Its optimum is `lower_bound`.
+//! (3) Rounding: the greedy max-flow path and then seeded random
+//! flow-weighted depth-first walks (ChaCha8 from `options.seed`), up to
+//! `rounding_paths` distinct paths in at most `rounding_trials` walks; each
+//! path's convex restriction (flows fixed to 1) is solved and the cheapest
+//! kept; `cost` is recomputed from its control points by the spec's
+//! definition.
 //!
 //! **Statuses.** Clarabel `Solved` is accepted. `AlmostSolved` for the
 //! relaxation: its flows still guide rounding (every candidate is re-solved
@@ -44,7 +47,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::PlanStatus;
-use formulation::{build, curve_cost, Net, NetEdge, Params};
+use formulation::{build_edge_relaxation, build_restriction, curve_cost, Net, NetEdge, Params};
 use poly::{reduce, Poly};
 use socp::{Outcome, Tolerances};
 
@@ -428,7 +431,7 @@ const RESTRICT_TOL: Tolerances = Tolerances {
 /// (cost, control points) of a restriction net, or None.
 fn restrict(p: &GcsProblem, net: &Net, iters: &mut u32) -> Option<(f64, Vec<Vec<[f64; 4]>>)> {
     let params = p.params();
-    let built = build(net, &params, false);
+    let built = build_restriction(net, &params);
     let sol = built.model.solve(RESTRICT_TOL);
     *iters += sol.iterations;
     if sol.outcome != Outcome::Solved {
@@ -462,7 +465,7 @@ pub fn solve_restriction(p: &GcsProblem, path: &[usize]) -> Option<(f64, Vec<Vec
 pub fn relaxation_size(p: &GcsProblem) -> Option<ModelSize> {
     p.validate().ok()?;
     let net = relaxation_net(p)?;
-    Some(build(&net, &p.params(), true).model.size())
+    Some(build_edge_relaxation(&net, &p.params()).model.size())
 }
 
 fn ms(t: Instant) -> f64 {
@@ -517,7 +520,7 @@ pub fn solve_with_stats(p: &GcsProblem) -> (GcsResult, SolveStats) {
     st.sets = net.sets.len();
     st.edges = net.edges.len();
     let t1 = Instant::now();
-    let built = build(&net, &p.params(), true);
+    let built = build_edge_relaxation(&net, &p.params());
     st.build_ms = ms(t1);
     st.relaxation = built.model.size();
     let sol = built.model.solve(RELAX_TOL);
@@ -555,25 +558,6 @@ pub fn solve_with_stats(p: &GcsProblem) -> (GcsResult, SolveStats) {
     for ((v, _), f) in net.targets.iter().zip(&built.flow_target) {
         fg.to_target[*v] = Some(f.eval(x));
     }
-    if std::env::var_os("GCS_DEBUG").is_some() {
-        for v in 0..nv {
-            let fin: f64 =
-                fg.out[v].iter().map(|x| x.1).sum::<f64>() + fg.to_target[v].unwrap_or(0.0);
-            let outs: Vec<String> = fg.out[v]
-                .iter()
-                .filter(|x| x.1 > 1e-3)
-                .map(|x| format!("{}:{:.3}", net.ids[x.0], x.1))
-                .collect();
-            eprintln!(
-                "v{} out {:.3} tgt {:?} -> {}",
-                net.ids[v],
-                fin,
-                fg.to_target[v].map(|f| (f * 1e3).round() / 1e3),
-                outs.join(" ")
-            );
-        }
-        eprintln!("sources {:?}", fg.sources);
-    }
     let want = p.options.rounding_paths.max(1) as usize;
     let mut paths: Vec<Vec<usize>> = Vec::new();
     let mut seen: BTreeSet<Vec<usize>> = BTreeSet::new();
@@ -599,11 +583,7 @@ pub fn solve_with_stats(p: &GcsProblem) -> (GcsResult, SolveStats) {
         let Some(pn) = path_net(p, &global, Some(&net)) else {
             continue;
         };
-        let res = restrict(p, &pn, &mut st.restriction_iterations);
-        if std::env::var_os("GCS_DEBUG").is_some() {
-            eprintln!("path {global:?}: {:?}", res.as_ref().map(|r| r.0));
-        }
-        if let Some((c, pts)) = res {
+        if let Some((c, pts)) = restrict(p, &pn, &mut st.restriction_iterations) {
             if best.as_ref().is_none_or(|b| c < b.0) {
                 best = Some((c, global, pts));
             }

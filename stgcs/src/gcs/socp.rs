@@ -11,13 +11,6 @@ use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 
-fn envf(k: &str, d: f64) -> f64 {
-    std::env::var(k)
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(d)
-}
-
 /// Affine expression `Σ coef·x[var] + constant`.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub(crate) struct Expr {
@@ -195,18 +188,12 @@ impl Model {
             iterations: 0,
         };
         let settings = match DefaultSettingsBuilder::default()
-            .verbose(std::env::var_os("GCS_VERBOSE").is_some())
+            .verbose(false)
             .max_iter(200)
             .tol_gap_abs(tol.gap)
             .tol_gap_rel(tol.gap)
             .tol_feas(tol.feas)
             .max_threads(1)
-            .iterative_refinement_max_iter(envf("GCS_IR", 10.0) as u32)
-            .iterative_refinement_reltol(envf("GCS_IRTOL", 1e-13))
-            .iterative_refinement_abstol(envf("GCS_IRATOL", 1e-12))
-            .static_regularization_constant(envf("GCS_REG", 1e-8))
-            .equilibrate_max_iter(envf("GCS_EQ", 10.0) as u32)
-            .direct_solve_method(std::env::var("GCS_LDL").unwrap_or("auto".into()))
             .build()
         {
             Ok(s) => s,
@@ -217,9 +204,6 @@ impl Model {
             Err(_) => return failed(self.n),
         };
         solver.solve();
-        if std::env::var_os("GCS_VERBOSE").is_some() {
-            eprintln!("linsolver: {:?}", solver.info.linsolver);
-        }
         let outcome = match solver.solution.status {
             SolverStatus::Solved => Outcome::Solved,
             SolverStatus::AlmostSolved => Outcome::Almost,
