@@ -809,11 +809,12 @@ impl Planner {
         let v = to.velocity;
         let target = GcsTarget {
             a: vec![[0.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, -1.0]],
-            b: vec![t_end, -w0],
+            b: vec![t_end, 0.0 - w0],
+            // `0.0 - v` writes +0.0 (not -0.0) for a static task.
             a_eq: vec![
-                [1.0, 0.0, 0.0, -v[0]],
-                [0.0, 1.0, 0.0, -v[1]],
-                [0.0, 0.0, 1.0, -v[2]],
+                [1.0, 0.0, 0.0, 0.0 - v[0]],
+                [0.0, 1.0, 0.0, 0.0 - v[1]],
+                [0.0, 0.0, 1.0, 0.0 - v[2]],
             ],
             b_eq: to.position.to_vec(),
             sets: tgt,

@@ -27,7 +27,16 @@ pub(crate) fn normalised(a: [f64; 4], b: f64) -> Option<([f64; 4], f64)> {
     if n < 1e-300 {
         return None;
     }
-    Some(([a[0] / n, a[1] / n, a[2] / n, a[3] / n], b / n))
+    // `+ 0.0` turns -0.0 into +0.0 (cleaner exports, same rows).
+    Some((
+        [
+            a[0] / n + 0.0,
+            a[1] / n + 0.0,
+            a[2] / n + 0.0,
+            a[3] / n + 0.0,
+        ],
+        b / n + 0.0,
+    ))
 }
 
 pub(crate) fn same_row(a: &[f64; 4], b: f64, c: &[f64; 4], d: f64) -> bool {
