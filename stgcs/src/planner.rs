@@ -225,6 +225,18 @@ impl Planner {
         self.out.iter().map(|l| l.len()).sum()
     }
 
+    /// Sets containing the departure point; a point a hair outside every
+    /// set (e.g. a previous leg's numerically computed arrival) gets the
+    /// solver's own source tolerance, 1e-6.
+    fn source_sets(&self, x0: &[f64; 4]) -> Vec<usize> {
+        let s = self.graph.sets_containing(x0, 1e-7);
+        if s.is_empty() {
+            self.graph.sets_containing(x0, 1e-6)
+        } else {
+            s
+        }
+    }
+
     /// Plans one leg. Deterministic: same inputs, same bits.
     pub fn plan(&self, from: &Departure, to: &Target) -> Plan {
         self.plan_with_problem(from, to).plan
@@ -262,7 +274,7 @@ impl Planner {
             return leg;
         }
         let x0 = [s0[0], s0[1], s0[2], t0];
-        let sources: Vec<usize> = self.graph.sets_containing(&x0, 1e-7);
+        let sources = self.source_sets(&x0);
         if sources.is_empty() {
             return leg;
         }
@@ -583,7 +595,7 @@ impl Planner {
         let w0 = to.window[0].max(t0);
         let w1 = to.window[1].min(self.graph.horizon());
         let x0 = [from.position[0], from.position[1], from.position[2], t0];
-        let sources = self.graph.sets_containing(&x0, 1e-7);
+        let sources = self.source_sets(&x0);
         self.build_problem(&x0, &sources, to, t0, w0, w1, cap)
             .map(|(p, _)| p)
     }
