@@ -18,6 +18,28 @@ fn sparse(name: &str) -> anyhow::Result<()> {
             );
         }
     }
+    // Bids crossed more than one hop: some agent knows (and agrees on) a
+    // task won by an agent it never hears directly.
+    let relayed: Vec<(usize, String, usize)> = r
+        .iter()
+        .flat_map(|a| {
+            let near = m.scenario.neighbours(a.id);
+            a.tasks
+                .iter()
+                .filter_map(|t| t.winner.map(|w| (t.task.clone(), w)))
+                .filter(move |(_, w)| *w != a.id && !near.contains(w))
+                .map(move |(t, w)| (a.id, t, w))
+        })
+        .collect();
+    eprintln!(
+        "cfst: {name}: {} (agent, task, far winner) relays, e.g. {:?}",
+        relayed.len(),
+        relayed.first()
+    );
+    assert!(
+        !relayed.is_empty(),
+        "{name}: no bid needed a relay: the topology is not under test"
+    );
     Ok(())
 }
 
