@@ -239,9 +239,13 @@ pub(crate) fn build_edge_relaxation(net: &Net, p: &Params) -> Built {
     for (v, phi, start) in copies {
         let mut pts: Vec<P4> = Vec::with_capacity(d + 1);
         pts.push(start);
-        for _ in 1..=d {
+        for i in 1..=d {
             let y = new_point(&mut m);
-            member(&mut m, &net.sets[v], &y, &phi);
+            // The exit point is in φ_v X_v in aggregate already (it sums
+            // to the next junctions, each in its own φ_e X_v): no rows.
+            if i < d {
+                member(&mut m, &net.sets[v], &y, &phi);
+            }
             pts.push(y);
         }
         for j in 0..4 {

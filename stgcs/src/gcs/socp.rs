@@ -194,6 +194,11 @@ impl Model {
             .tol_gap_rel(tol.gap)
             .tol_feas(tol.feas)
             .max_threads(1)
+            // Refinement to 1e-10 in at most 3 steps: the default 1e-13 / 10
+            // steps spent a quarter of the time for identical results.
+            .iterative_refinement_max_iter(3)
+            .iterative_refinement_reltol(1e-10)
+            .iterative_refinement_abstol(1e-10)
             .build()
         {
             Ok(s) => s,
