@@ -179,6 +179,14 @@ pub(crate) fn curve_cost(p: &Params, c: &[[f64; 4]]) -> f64 {
 /// tighter than one aggregated (vertex) curve per set, which measured 1-37 %
 /// rounding gaps on exp1 legs against 0.05-2 % for this form.
 pub(crate) fn build_edge_relaxation(net: &Net, p: &Params) -> Built {
+    // The smoothness term is left out of the relaxation: it is
+    // non-negative, so the optimum stays a lower bound, and it is small (on
+    // the exp1 legs the bound moved < 0.02 % and no rounded path changed)
+    // while its cones cost ~30 % of the solve. Restrictions keep it.
+    let lean = Params {
+        w_smooth: 0.0,
+        ..*p
+    };
     let mut m = Model::default();
     let nv = net.sets.len();
     let d = p.order;
@@ -251,7 +259,7 @@ pub(crate) fn build_edge_relaxation(net: &Net, p: &Params) -> Built {
         for j in 0..4 {
             balance[v][j].add(&pts[d][j], 1.0);
         }
-        curve_rows(&mut m, p, &pts, &phi);
+        curve_rows(&mut m, &lean, &pts, &phi);
     }
     for b in balance {
         for e in b {

@@ -15,7 +15,8 @@
 //! φ_e ∈ [0, 1] with conservation, in-flow ≤ 1 and 2-cycle cuts; per edge a
 //! perspective copy of the head set's curve (membership A y ≤ φ b, speed
 //! cones, Δτ ≥ φ min_dt, cost epigraphs), copies meeting at the sets'
-//! junctions (see `formulation`). Its optimum is `lower_bound`.
+//! junctions (see `formulation`); the smoothness term is omitted there (it
+//! is non-negative). Its optimum is `lower_bound`.
 //! (3) Rounding: the greedy max-flow path and then seeded random
 //! flow-weighted depth-first walks (ChaCha8 from `options.seed`), up to
 //! `rounding_paths` distinct paths in at most `rounding_trials` walks; each
