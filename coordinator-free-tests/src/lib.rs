@@ -35,6 +35,20 @@
 //! -p coordinator-free-tests`), the first test pays for building the
 //! workspace's release tests once. `CBBA_AGENT_BIN=/path` skips all of it.
 //!
+//! # The suite (`tests/missions.rs`, fixtures in `fixtures/`)
+//!
+//! Paper experiments 1 and 2 (ST-GCS bids), ring/line/star/range topologies
+//! of five agents, netem loss 0.3 and 0.5, 200 ms delay with jitter,
+//! duplication 0.2, Gilbert-Elliott bursts, a small ST-GCS world under loss,
+//! a partition that heals and one that never does (status `split`), SIGKILL
+//! mid-auction with and without a restart, a late joiner, a rogue zenoh
+//! publisher, two runs for determinism, and 20 bad-config/bad-argument
+//! cases (exit 2, message naming the field). Measured on the 2-core dev
+//! box with the binary up to date: 40 tests in 27 s of wall time
+//! (`--test-threads 2`), the longest mission paper-exp1 at ~11 s; the same
+//! suite passes at 8 missions at once (12 s), so the timing margins
+//! (quiet periods, split detection) are not tight.
+//!
 //! # No hangs, no orphans
 //!
 //! Every wait in the harness has a deadline; agents also get `--timeout`.
