@@ -89,7 +89,7 @@ pub enum HarnessError {
     Result { path: PathBuf, message: String },
     #[error("scenario: {0}")]
     Scenario(#[from] scenario::ScenarioError),
-    #[error("agent {id} did not exit within {secs:.1} s (killed)")]
+    #[error("agent {id} was still running {secs:.1} s after it started (killed)")]
     Hang { id: usize, secs: f64 },
     #[error("no free port: {0}")]
     Port(std::io::Error),
@@ -300,6 +300,7 @@ pub struct AgentProcess {
     child: Child,
     status: Option<ExitStatus>,
     stderr: PathBuf,
+    spawned: Instant,
 }
 
 impl AgentProcess {
@@ -326,7 +327,7 @@ impl AgentProcess {
                 self.kill();
                 return Err(HarnessError::Hang {
                     id: self.id,
-                    secs: 0.0,
+                    secs: self.spawned.elapsed().as_secs_f64(),
                 });
             }
             std::thread::sleep(Duration::from_millis(50));
@@ -387,6 +388,7 @@ pub fn run_agent_args(args: &[&str], limit: Duration) -> Result<(Option<i32>, St
         child,
         status: None,
         stderr: err,
+        spawned: Instant::now(),
     };
     let status = p.wait_until(Instant::now() + limit)?;
     Ok((status.code(), p.stderr()))
@@ -415,8 +417,7 @@ impl Mission {
     /// Loads `config`, picks free ports and an output folder; spawns nothing.
     /// Waits for a slot of the mission semaphore first.
     pub fn start(name: &str, config: &Path) -> Result<Mission> {
-        let bin = agent_binary()?; // build before taking a slot
-        let _ = bin;
+        agent_binary()?; // build before taking a slot
         let slot = Slot::acquire();
         let scenario = Scenario::load(config)?;
         let n = scenario.agents.len();
@@ -494,6 +495,7 @@ impl Mission {
             child,
             status: None,
             stderr: err,
+            spawned: Instant::now(),
         });
         Ok(())
     }
@@ -511,6 +513,11 @@ impl Mission {
         if let Some(p) = self.procs[id].as_mut() {
             p.kill();
         }
+    }
+
+    /// The OS process id of agent `id`'s latest spawn.
+    pub fn pid(&self, id: usize) -> Option<u32> {
+        self.procs[id].as_ref().map(|p| p.child.id())
     }
 
     /// Whether agent `id` is running.
@@ -534,14 +541,11 @@ impl Mission {
                     code: s.code(),
                     stderr: p.stderr(),
                 }),
-                Err(HarnessError::Hang { id, .. }) => {
+                Err(e @ HarnessError::Hang { .. }) => {
                     for q in self.procs.iter_mut().flatten() {
                         q.kill();
                     }
-                    return Err(HarnessError::Hang {
-                        id,
-                        secs: limit.as_secs_f64(),
-                    });
+                    return Err(e);
                 }
                 Err(e) => return Err(e),
             }
