@@ -14,8 +14,8 @@ fn grid() -> GcsProblem {
     // 3 × 3 cells of 10 m (centre blocked) × z [0, 10] × t [0, 200].
     let mut sets = Vec::new();
     let mut cells = Vec::new();
-    for i in 0..3 {
-        for j in 0..3 {
+    for i in 0..3i32 {
+        for j in 0..3i32 {
             if (i, j) == (1, 1) {
                 continue;
             }
@@ -33,7 +33,7 @@ fn grid() -> GcsProblem {
                 b.push(-lo[k]);
             }
             sets.push(stgcs::GcsSet { a, b });
-            cells.push((i as i32, j as i32));
+            cells.push((i, j));
         }
     }
     let mut edges = Vec::new();

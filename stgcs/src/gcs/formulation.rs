@@ -99,8 +99,8 @@ pub(crate) fn build_restriction(net: &Net, p: &Params) -> Built {
     for (k, &v) in net.sources.iter().enumerate() {
         let f = &flow_source[k];
         phi_in[v].add(f, 1.0);
-        for j in 0..4 {
-            first[v][j].add(f, net.source_point[j]);
+        for (c, x) in first[v].iter_mut().zip(net.source_point) {
+            c.add(f, x);
         }
     }
     for (k, e) in net.edges.iter().enumerate() {
@@ -324,8 +324,8 @@ fn curve_rows(m: &mut Model, p: &Params, pts: &[P4], phi: &Expr) {
             let q = Expr::var(m.new_var());
             m.add_cost(&q, p.w_smooth);
             let mut cone = vec![q];
-            for j in 0..3 {
-                let mut e = pts[i + 2][j].clone();
+            for (j, a) in pts[i + 2].iter().take(3).enumerate() {
+                let mut e = a.clone();
                 e.add(&pts[i + 1][j], -2.0);
                 e.add(&pts[i][j], 1.0);
                 cone.push(e);

@@ -244,6 +244,8 @@ impl GcsProblem {
     }
 }
 
+type Curves = Vec<Vec<[f64; 4]>>;
+
 /// Source point tolerance: a source set must contain the point to this
 /// distance (m, s).
 const SOURCE_TOL: f64 = 1e-6;
@@ -577,7 +579,7 @@ pub fn solve_with_stats(p: &GcsProblem) -> (GcsResult, SolveStats) {
             }
         }
     }
-    let mut best: Option<(f64, Vec<usize>, Vec<Vec<[f64; 4]>>)> = None;
+    let mut best: Option<(f64, Vec<usize>, Curves)> = None;
     st.paths = paths.len();
     for local in &paths {
         let global: Vec<usize> = local.iter().map(|&v| net.ids[v]).collect();

@@ -85,7 +85,7 @@ pub(crate) fn reduce<'a>(
     }
     // General rows: drop duplicates (keep the tightest), drop rows implied
     // by the box, turn opposite pairs with equal offsets into equalities.
-    general.sort_by(|x, y| cmp_row(x, y));
+    general.sort_by(cmp_row);
     let mut kept: Vec<Row> = Vec::new();
     for (a, b) in general {
         if let Some(last) = kept.last_mut() {

@@ -52,6 +52,9 @@ fn pick(c: &[(Step, f64)], rng: Option<&mut ChaCha8Rng>) -> usize {
     }
 }
 
+/// A vertex on the walk (None: the source) and its untried candidates.
+type Frame = (Option<usize>, Vec<(Step, f64)>);
+
 /// One walk; `rng = None` gives the greedy (max-flow) path.
 pub(crate) fn walk(g: &FlowGraph, mut rng: Option<&mut ChaCha8Rng>) -> Option<Vec<usize>> {
     let mut visited = vec![false; g.out.len()];
@@ -61,7 +64,7 @@ pub(crate) fn walk(g: &FlowGraph, mut rng: Option<&mut ChaCha8Rng>) -> Option<Ve
         .map(|&(v, f)| (Step::Vertex(v), f.max(0.0)))
         .collect();
     // Stack of (vertex, its untried candidates); the root is the source.
-    let mut stack: Vec<(Option<usize>, Vec<(Step, f64)>)> = vec![(None, roots)];
+    let mut stack: Vec<Frame> = vec![(None, roots)];
     while let Some((_, cand)) = stack.last_mut() {
         cand.retain(|c| match c.0 {
             Step::Vertex(v) => !visited[v],
