@@ -69,7 +69,8 @@ pub(crate) fn reduce<'a>(
             return None;
         }
         let mut e = [0.0; 4];
-        if hi[j] - lo[j] <= tol(hi[j]) {
+        // Both bounds finite: with one side open, inf <= tol(inf) would hold.
+        if hi[j].is_finite() && lo[j].is_finite() && hi[j] - lo[j] <= tol(hi[j]) {
             e[j] = 1.0;
             out.eq.push((e, 0.5 * (lo[j] + hi[j])));
         } else {
@@ -195,6 +196,15 @@ mod tests {
             r.push((e, -lo[j]));
         }
         r
+    }
+
+    #[test]
+    fn a_coordinate_open_on_one_side_is_not_an_equality() {
+        // A half-space in t only: t <= 5, and a slanted row keeps x bounded.
+        let rows = vec![([0.0, 0.0, 0.0, 1.0], 5.0), ([1.0, 0.0, 0.0, 1.0], 3.0)];
+        let p = reduce(rows.iter(), std::iter::empty()).unwrap();
+        assert!(p.eq.is_empty(), "{:?}", p.eq);
+        assert!(p.violation(&[0.0, 0.0, 0.0, 1.0]) <= 0.0);
     }
 
     #[test]
