@@ -1,5 +1,5 @@
 //! The runner scripts' argument handling (no agents are started: every case
-//! here stops before the build). The real runs are in report/RESULTS.md and
+//! here stops before the build). The real runs are in the README's Results section and
 //! coordinator-free-tests.
 
 use std::process::Command;
