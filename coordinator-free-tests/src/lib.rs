@@ -67,7 +67,6 @@ pub use rogue::{RogueError, RoguePublisher};
 
 use agent::AgentResult;
 use scenario::Scenario;
-use std::collections::BTreeSet;
 use std::net::TcpListener;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
@@ -216,24 +215,62 @@ fn cargo_artifact(args: &[&str]) -> std::result::Result<Option<PathBuf>, String>
 
 /// `n` distinct TCP ports on 127.0.0.1 that were free a moment ago, never
 /// handed out twice in this process.
+///
+/// They are taken *below* the kernel's ephemeral range
+/// (`/proc/sys/net/ipv4/ip_local_port_range`), not by binding port 0: an
+/// agent's outgoing connection attempts (zenoh retries to peers that are not
+/// listening yet) take ephemeral source ports, and one of them could grab
+/// a listen port handed out a moment earlier. Outside that range only
+/// explicit binds compete, and each candidate is probed by binding it.
 pub fn free_ports(n: usize) -> Result<Vec<u16>> {
-    static TAKEN: Mutex<BTreeSet<u16>> = Mutex::new(BTreeSet::new());
-    let mut taken = TAKEN.lock().unwrap_or_else(|e| e.into_inner());
+    static CURSOR: Mutex<Option<u32>> = Mutex::new(None);
+    let (lo, hi) = listen_port_range();
+    let span = hi - lo;
+    let mut cursor = CURSOR.lock().unwrap_or_else(|e| e.into_inner());
+    // Different test processes start at different places.
+    let mut next = cursor.unwrap_or((std::process::id() * 7919) % span);
     let mut ports = Vec::with_capacity(n);
     let mut held = Vec::new();
-    while ports.len() < n {
-        let l = TcpListener::bind("127.0.0.1:0").map_err(HarnessError::Port)?;
-        let p = l.local_addr().map_err(HarnessError::Port)?.port();
-        held.push(l);
-        if taken.insert(p) {
+    for _ in 0..span {
+        if ports.len() == n {
+            break;
+        }
+        let p = (lo + next % span) as u16;
+        next = (next + 1) % span;
+        if let Ok(l) = TcpListener::bind(("127.0.0.1", p)) {
+            held.push(l);
             ports.push(p);
         }
+    }
+    *cursor = Some(next);
+    if ports.len() < n {
+        return Err(HarnessError::Port(std::io::Error::new(
+            std::io::ErrorKind::AddrInUse,
+            format!("fewer than {n} free ports in {lo}..{hi}"),
+        )));
     }
     Ok(ports)
 }
 
-/// A fresh, empty folder for one test, under `<target>/tmp/cfst/`
-/// (kept after the test for post-mortems; names are unique per process).
+/// Ports for listeners: from 20000 up to the start of the ephemeral range
+/// (or 20000..30000 when it cannot be read or leaves too little room).
+fn listen_port_range() -> (u32, u32) {
+    let eph_lo = std::fs::read_to_string("/proc/sys/net/ipv4/ip_local_port_range")
+        .ok()
+        .and_then(|s| {
+            s.split_whitespace()
+                .next()
+                .and_then(|v| v.parse::<u32>().ok())
+        });
+    match eph_lo {
+        Some(e) if e >= 21000 => (20000, e),
+        _ => (20000, 30000),
+    }
+}
+
+/// A fresh, empty folder for one test, under `<target>/tmp/cfst/` (kept
+/// after the run; folders older than an hour are pruned)
+/// Names are unique per process.
 pub fn temp_dir(test: &str) -> Result<PathBuf> {
     static SEQ: Mutex<u64> = Mutex::new(0);
     let seq = {
@@ -241,15 +278,35 @@ pub fn temp_dir(test: &str) -> Result<PathBuf> {
         *s += 1;
         *s
     };
-    let dir = target_dir()
-        .join("tmp")
-        .join("cfst")
-        .join(format!("{test}-{}-{seq}", std::process::id()));
+    let root = target_dir().join("tmp").join("cfst");
+    if seq == 1 {
+        prune_old(&root, Duration::from_secs(3600));
+    }
+    let dir = root.join(format!("{test}-{}-{seq}", std::process::id()));
     if dir.exists() {
         std::fs::remove_dir_all(&dir).map_err(io(&dir))?;
     }
     std::fs::create_dir_all(&dir).map_err(io(&dir))?;
     Ok(dir)
+}
+
+/// Removes test folders older than `age` (folders are kept after a run
+/// for post-mortems; this bounds how many pile up).
+fn prune_old(root: &Path, age: Duration) {
+    let Ok(entries) = std::fs::read_dir(root) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let old = e
+            .metadata()
+            .and_then(|m| m.modified())
+            .ok()
+            .and_then(|t| t.elapsed().ok())
+            .is_some_and(|a| a > age);
+        if old {
+            let _ = std::fs::remove_dir_all(e.path());
+        }
+    }
 }
 
 /// How many missions may run at once in this process (`CFST_PARALLEL`, default 2).
