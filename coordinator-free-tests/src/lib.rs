@@ -269,7 +269,7 @@ fn listen_port_range() -> (u32, u32) {
 }
 
 /// A fresh, empty folder for one test, under `<target>/tmp/cfst/` (kept
-/// after the run; folders older than an hour are pruned)
+/// after the run; folders older than an hour are pruned).
 /// Names are unique per process.
 pub fn temp_dir(test: &str) -> Result<PathBuf> {
     static SEQ: Mutex<u64> = Mutex::new(0);
