@@ -203,7 +203,10 @@ fn scorers_are_send_and_any_scorer_follows_the_planner_setting() {
 /// Paper experiment 1 (one agent, three rooftop tasks, seven moving
 /// obstacles): the paper reports the order East, West, North.
 #[test]
-#[ignore = "about 7 s in release, minutes in debug: cargo test -p cbba --release -- --ignored"]
+#[cfg_attr(
+    debug_assertions,
+    ignore = "minutes in a debug build (about 7 s in release): cargo test -p cbba --release"
+)]
 fn paper_exp1_single_agent_order_and_verified_trajectory() {
     let s = scenario::Scenario::load(concat!(
         env!("CARGO_MANIFEST_DIR"),

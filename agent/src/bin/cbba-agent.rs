@@ -45,6 +45,16 @@ fn main() -> ExitCode {
     };
     let id = config.id;
     let timeout = config.timeout;
+    // The loop honours --timeout between events, but a leg solve in progress
+    // cannot be interrupted: this hard stop covers a planner that overruns.
+    std::thread::spawn(move || {
+        std::thread::sleep(timeout + std::time::Duration::from_secs(10));
+        eprintln!(
+            "cbba-agent {id}: still planning 10 s past --timeout {:.1} s: hard stop (no result file)",
+            timeout.as_secs_f64()
+        );
+        std::process::exit(3);
+    });
     // Install the handlers before anything slow, so an early SIGINT/SIGTERM
     // is a graceful stop at the first poll, not the default kill.
     let outcome = runtime.block_on(async {
