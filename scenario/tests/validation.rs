@@ -394,3 +394,20 @@ fn missing_file_is_an_error_not_a_panic() {
         .to_string()
         .starts_with("/nonexistent/x.toml: cannot read"));
 }
+
+#[test]
+fn every_shipped_config_loads() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs");
+    let mut n = 0;
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
+            n += 1;
+        }
+    }
+    assert!(
+        n >= 5,
+        "expected the paper configs and their variants, found {n}"
+    );
+}
