@@ -68,6 +68,18 @@ pub struct Counters {
     pub netem_delayed: u64,
     /// Messages netem delivered twice.
     pub netem_duplicated: u64,
+    /// Of `netem_dropped`: dropped by Bernoulli loss.
+    #[serde(default)]
+    pub netem_dropped_loss: u64,
+    /// Of `netem_dropped`: dropped by Gilbert-Elliott burst loss.
+    #[serde(default)]
+    pub netem_dropped_burst: u64,
+    /// Of `netem_dropped`: dropped because a partition separated the link.
+    #[serde(default)]
+    pub netem_dropped_partition: u64,
+    /// Messages netem held back behind later ones (explicit reordering).
+    #[serde(default)]
+    pub netem_reordered: u64,
     /// Legs planned (ST-GCS solves, or straight-line computations).
     pub gcs_solves: u64,
     /// Legs answered from the scorer's cache.

@@ -227,6 +227,10 @@ pub async fn run(cfg: AgentConfig, shutdown: impl Future<Output = ()>) -> Result
     st.counters.netem_dropped = ns.dropped();
     st.counters.netem_delayed = ns.delayed;
     st.counters.netem_duplicated = ns.duplicated;
+    st.counters.netem_dropped_loss = ns.dropped_loss;
+    st.counters.netem_dropped_burst = ns.dropped_burst;
+    st.counters.netem_dropped_partition = ns.dropped_partition;
+    st.counters.netem_reordered = ns.reordered;
 
     let result = st.result(status);
     let plan = serde_json::to_vec(&result.legs).unwrap_or_default();

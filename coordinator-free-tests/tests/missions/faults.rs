@@ -15,12 +15,20 @@ fn faulty(name: &str, check: impl Fn(&agent::Counters) -> u64, what: &str) -> an
 
 #[test]
 fn loss_0_3() -> anyhow::Result<()> {
-    faulty("fault-loss-0.3", |c| c.netem_dropped, "netem_dropped")
+    faulty(
+        "fault-loss-0.3",
+        |c| c.netem_dropped_loss,
+        "netem_dropped_loss",
+    )
 }
 
 #[test]
 fn loss_0_5() -> anyhow::Result<()> {
-    faulty("fault-loss-0.5", |c| c.netem_dropped, "netem_dropped")
+    faulty(
+        "fault-loss-0.5",
+        |c| c.netem_dropped_loss,
+        "netem_dropped_loss",
+    )
 }
 
 #[test]
@@ -41,8 +49,8 @@ fn duplication_0_2() -> anyhow::Result<()> {
 fn bursty_gilbert_elliott_loss() -> anyhow::Result<()> {
     faulty(
         "fault-gilbert-elliott",
-        |c| c.netem_dropped,
-        "netem_dropped",
+        |c| c.netem_dropped_burst,
+        "netem_dropped_burst",
     )
 }
 

@@ -9,7 +9,7 @@ fn partition_that_heals_reunites_the_team() -> anyhow::Result<()> {
     describe(&m, &r);
     assert_team(&m.scenario, &r, true);
     assert!(
-        total(&r, |c| c.netem_dropped) > 0,
+        total(&r, |c| c.netem_dropped_partition) > 0,
         "the partition dropped nothing"
     );
     for a in &r {
