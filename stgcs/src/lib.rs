@@ -52,6 +52,7 @@
 
 mod decompose;
 mod gcs;
+mod graph;
 mod lp;
 mod planner;
 mod poly;

@@ -740,32 +740,9 @@ impl Planner {
             }
         }
         // Forward reachability from the sources, backward from the targets.
-        let mut fwd = vec![false; n];
-        let mut stack: Vec<usize> = sources.iter().copied().filter(|&s| keep[s]).collect();
-        for &s in &stack {
-            fwd[s] = true;
-        }
-        while let Some(u) = stack.pop() {
-            for &v in &out[u] {
-                if !fwd[v] {
-                    fwd[v] = true;
-                    stack.push(v);
-                }
-            }
-        }
-        let mut bwd = vec![false; n];
-        let mut stack: Vec<usize> = (0..n).filter(|&i| is_target[i] && fwd[i]).collect();
-        for &s in &stack {
-            bwd[s] = true;
-        }
-        while let Some(v) = stack.pop() {
-            for &u in &inn[v] {
-                if fwd[u] && !bwd[u] {
-                    bwd[u] = true;
-                    stack.push(u);
-                }
-            }
-        }
+        let fwd = crate::graph::reachable(&out, sources.iter().copied(), |s| keep[s]);
+        let targets = (0..n).filter(|&i| is_target[i]);
+        let bwd = crate::graph::reachable(&inn, targets, |u| fwd[u]);
         let map: Vec<usize> = (0..n).filter(|&i| bwd[i]).collect();
         if map.is_empty() {
             return None;

@@ -17,7 +17,7 @@ pub(crate) fn dot(a: &[f64; 4], x: &[f64; 4]) -> f64 {
     a[0] * x[0] + a[1] * x[1] + a[2] * x[2] + a[3] * x[3]
 }
 
-fn norm(a: &[f64; 4]) -> f64 {
+pub(crate) fn norm(a: &[f64; 4]) -> f64 {
     dot(a, a).sqrt()
 }
 

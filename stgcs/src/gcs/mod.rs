@@ -299,38 +299,14 @@ fn relaxation_net(p: &GcsProblem) -> Option<Net> {
         }
     }
     // Forward from the source, backward from the target.
-    let mut fwd = vec![false; n];
-    let mut bwd = vec![false; n];
     let mut out: Vec<Vec<usize>> = vec![Vec::new(); n];
     let mut inn: Vec<Vec<usize>> = vec![Vec::new(); n];
     for &(u, v) in edges.keys() {
         out[u].push(v);
         inn[v].push(u);
     }
-    let mut stack: Vec<usize> = src.iter().copied().collect();
-    for &s in &stack {
-        fwd[s] = true;
-    }
-    while let Some(u) = stack.pop() {
-        for &v in &out[u] {
-            if !fwd[v] {
-                fwd[v] = true;
-                stack.push(v);
-            }
-        }
-    }
-    stack = tgt.keys().copied().collect();
-    for &s in &stack {
-        bwd[s] = true;
-    }
-    while let Some(u) = stack.pop() {
-        for &v in &inn[u] {
-            if !bwd[v] {
-                bwd[v] = true;
-                stack.push(v);
-            }
-        }
-    }
+    let fwd = crate::graph::reachable(&out, src.iter().copied(), |_| true);
+    let bwd = crate::graph::reachable(&inn, tgt.keys().copied(), |_| true);
     let keep: Vec<usize> = (0..n).filter(|&i| fwd[i] && bwd[i]).collect();
     if keep.is_empty() {
         return None;

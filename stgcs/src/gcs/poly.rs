@@ -137,13 +137,7 @@ impl Poly {
     }
 }
 
-pub(crate) fn dot(a: &[f64; 4], x: &[f64; 4]) -> f64 {
-    a[0] * x[0] + a[1] * x[1] + a[2] * x[2] + a[3] * x[3]
-}
-
-fn norm(a: &[f64; 4]) -> f64 {
-    dot(a, a).sqrt()
-}
+pub(crate) use crate::poly::{dot, norm};
 
 fn axis(a: &[f64; 4]) -> Option<(usize, f64)> {
     let nz: Vec<usize> = (0..4).filter(|&j| a[j].abs() > 1e-14).collect();
