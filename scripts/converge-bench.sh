@@ -2,12 +2,12 @@
 # Wall time from launching every agent of a scenario to the last one exiting,
 # over several runs; checks that all agree on one conflict-free assignment.
 #
-#   agent/scripts/converge-bench.sh [CONFIG] [RUNS] [-- extra cbba-agent args, e.g. --netem loss=0.3]
+#   scripts/converge-bench.sh [CONFIG] [RUNS] [-- extra cbba-agent args, e.g. --netem loss=0.3]
 #
 # Default CONFIG configs/paper-exp2.toml, RUNS 5. Prints each run and the median.
 # Needs a release build: cargo build -p agent --release.
 set -euo pipefail
-root="$(cd "$(dirname "$0")/../.." && pwd)"
+root="$(cd "$(dirname "$0")/.." && pwd)"
 config="${1:-$root/configs/paper-exp2.toml}"
 runs="${2:-5}"
 shift $(( $# > 2 ? 2 : $# )) || true
