@@ -2,6 +2,7 @@
 //! leg the whole plan (pruning, relaxation, rounding). Before timing, one
 //! line per leg reports sets, edges, relaxation and rounding times.
 //! Targets (release, 2 cores): exp1 start→East < 200 ms, exp2 legs < 50 ms.
+//! Baseline in the same run: exp2 legs without per-query pruning.
 
 use std::sync::Arc;
 
@@ -51,6 +52,23 @@ fn legs(c: &mut Criterion) {
         group.bench_function(format!("leg/{file}/{}->{task}", a.name), |b| {
             b.iter(|| p.plan(&dep, &t))
         });
+        // Baseline in the same run: the same leg on the whole world graph
+        // (no per-query pruning). Only on exp2, where the whole graph is
+        // small enough to solve in a benchmark loop.
+        if file == "paper-exp2.toml" {
+            let full = Planner::new(g.clone(), PlannerSettings::from_scenario(&sc, agent))
+                .unwrap()
+                .with_pruning(false);
+            let base = full.plan(&dep, &t);
+            eprintln!(
+                "baseline (no pruning) {file} -> {task}: {} sets / {} edges, cost {:.4} (pruned {:.4})",
+                base.num_sets, base.num_edges, base.cost, leg.plan.cost
+            );
+            group.bench_function(
+                format!("baseline-unpruned/{file}/{}->{task}", a.name),
+                |b| b.iter(|| full.plan(&dep, &t)),
+            );
+        }
     }
     group.finish();
 }
