@@ -7,6 +7,10 @@ use std::time::Instant;
 use crate::gcs::{self, GcsOptions, GcsProblem, GcsResult, GcsSet, GcsSource, GcsTarget};
 use crate::{Departure, Plan, PlanStatus, Result, StgcsError, Target, WorldGraph};
 
+/// Relative gap between the rounded cost and the relaxation bound above
+/// which rounding is repeated once with a larger budget.
+const ROUNDING_GAP: f64 = 0.02;
+
 /// Per-agent planner settings (defaults from the scenario's [planner]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlannerSettings {
@@ -353,6 +357,25 @@ impl Planner {
                         round_ms += r.rounding_ms;
                         solve_ms += r.solve_ms;
                         r = r2;
+                        prob = more;
+                    } else if r.status == PlanStatus::Solved
+                        && r.cost - r.lower_bound > ROUNDING_GAP * r.cost.abs()
+                    {
+                        // A wide gap means the flows were too spread out for
+                        // the budget to find the best path: one more round
+                        // with 5x the paths and 10x the walks, the better
+                        // kept. The exported problem records that budget.
+                        let mut more = prob.clone();
+                        more.options.rounding_paths = more.options.rounding_paths.saturating_mul(5);
+                        more.options.rounding_trials =
+                            more.options.rounding_trials.saturating_mul(10);
+                        let r2 = gcs::solve(&more);
+                        relax_ms += r.relaxation_ms;
+                        round_ms += r.rounding_ms;
+                        solve_ms += r.solve_ms;
+                        if r2.status == PlanStatus::Solved && r2.cost < r.cost {
+                            r = r2;
+                        }
                         prob = more;
                     }
                     leg.attempts.push(CapAttempt {

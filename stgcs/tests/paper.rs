@@ -75,3 +75,26 @@ fn exp1_first_leg_is_verified() {
     );
     assert!(plan.num_sets < 60, "pruned graph {} sets", plan.num_sets);
 }
+
+/// The long exp1 leg (start to North) crosses many sets and spreads the
+/// relaxation's flow; the planner's second rounding round must bring the
+/// rounded cost within 2 % of the bound (the first round alone left 3.7 %).
+#[test]
+fn exp1_long_leg_is_within_two_percent_of_its_bound() {
+    let sc = common::load("paper-exp1.toml");
+    let g = Arc::new(WorldGraph::build(&sc, 0.5).unwrap());
+    let p = Planner::new(g, PlannerSettings::from_scenario(&sc, 0)).unwrap();
+    let start = Departure {
+        position: sc.agents[0].start,
+        time: 0.0,
+    };
+    let plan = check(&sc, 0, &p, start, "North");
+    let gap = (plan.cost - plan.lower_bound) / plan.cost;
+    assert!(
+        gap <= 0.02,
+        "cost {} lb {} gap {:.2} %",
+        plan.cost,
+        plan.lower_bound,
+        100.0 * gap
+    );
+}
