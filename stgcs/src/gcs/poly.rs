@@ -195,7 +195,7 @@ mod tests {
     #[test]
     fn a_coordinate_open_on_one_side_is_not_an_equality() {
         // A half-space in t only: t <= 5, and a slanted row keeps x bounded.
-        let rows = vec![([0.0, 0.0, 0.0, 1.0], 5.0), ([1.0, 0.0, 0.0, 1.0], 3.0)];
+        let rows = [([0.0, 0.0, 0.0, 1.0], 5.0), ([1.0, 0.0, 0.0, 1.0], 3.0)];
         let p = reduce(rows.iter(), std::iter::empty()).unwrap();
         assert!(p.eq.is_empty(), "{:?}", p.eq);
         assert!(p.violation(&[0.0, 0.0, 0.0, 1.0]) <= 0.0);
