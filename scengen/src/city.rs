@@ -1,0 +1,447 @@
+//! The city layout and its seeded random draw (no planner, no I/O).
+//!
+//! Layout: `blocks` square blocks of [`BLOCK`] m in rows of ⌈√blocks⌉,
+//! separated by (and surrounded with) streets [`STREET`] m wide. A short last
+//! row leaves open ground. Each block is a building (one box over the whole
+//! block, height one of [`HEIGHTS`]), a park (empty) or a no-fly block (a box
+//! from the ground to the top of the world). Everything lies on the block and
+//! street grid, so the decomposition has few distinct coordinates.
+//!
+//! Every random choice uses its own ChaCha8 stream of the seed (city, agents,
+//! traffic, tasks), so e.g. asking for more tasks keeps the same city,
+//! agents and traffic.
+
+use rand::seq::SliceRandom;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use scenario::{
+    AgentDefaults, AgentSpec, Comms, Mission, MovingObstacle, ObstacleKind, Planner, ScenarioFile,
+    StaticObstacle, Task, World,
+};
+
+use crate::GenConfig;
+
+/// Side of a block (m).
+pub const BLOCK: f64 = 40.0;
+/// Width of a street, kerb to kerb (m).
+pub const STREET: f64 = 20.0;
+/// Building heights (m); few levels keep the decomposition small.
+pub const HEIGHTS: [f64; 4] = [20.0, 30.0, 40.0, 50.0];
+/// Free air above the tallest building (m): the world's top is 70 m.
+pub const AIR_ABOVE: f64 = 20.0;
+/// Agent speeds drawn from (m/s).
+pub const SPEEDS: [f64; 4] = [8.0, 10.0, 12.0, 15.0];
+/// Agent radii drawn from (m).
+pub const RADII: [f64; 3] = [0.5, 0.75, 1.0];
+/// Street vehicles (moving obstacles) are at most this tall (m); with the
+/// largest radius their inflated top stays below every agent start and
+/// every moving task.
+pub const TRAFFIC_MAX_HEIGHT: f64 = 5.0;
+
+/// What a task is, for the header and the tests.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TaskKind {
+    /// Above a building roof.
+    Rooftop,
+    /// A static point in a street.
+    Street,
+    /// A rendezvous with a vehicle driving along a street (moving, windowed).
+    Vehicle,
+}
+
+/// What one block holds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum BlockUse {
+    Building(f64),
+    Park,
+    NoFly,
+}
+
+/// A generated city before the reachability check.
+#[derive(Debug, Clone)]
+pub struct City {
+    /// The scenario exactly as it will be written (before dropping tasks).
+    pub file: ScenarioFile,
+    /// Kind of each task, in file order.
+    pub kinds: Vec<TaskKind>,
+    /// Block columns and rows of the grid.
+    pub cols: usize,
+    pub rows: usize,
+    /// Use of each block, row-major.
+    pub blocks: Vec<BlockUse>,
+}
+
+/// Rounds to 1 mm so files print short, exact-looking numbers.
+fn mm(x: f64) -> f64 {
+    (x * 1000.0).round() / 1000.0
+}
+
+/// Rounds to 0.1.
+fn r1(x: f64) -> f64 {
+    (x * 10.0).round() / 10.0
+}
+
+fn stream(seed: u64, k: u64) -> ChaCha8Rng {
+    let mut r = ChaCha8Rng::seed_from_u64(seed);
+    r.set_stream(k);
+    r
+}
+
+/// A street centre line: `vertical` streets run along y at x = `at`.
+#[derive(Debug, Clone, Copy)]
+struct Street {
+    vertical: bool,
+    at: f64,
+}
+
+struct Grid {
+    cols: usize,
+    rows: usize,
+    size: [f64; 2],
+}
+
+impl Grid {
+    fn new(blocks: usize) -> Grid {
+        let cols = (blocks as f64).sqrt().ceil() as usize;
+        let rows = blocks.div_ceil(cols);
+        let pitch = BLOCK + STREET;
+        Grid {
+            cols,
+            rows,
+            size: [cols as f64 * pitch + STREET, rows as f64 * pitch + STREET],
+        }
+    }
+
+    /// Footprint (x0, y0, x1, y1) of block `i` (row-major).
+    fn block(&self, i: usize) -> [f64; 4] {
+        let (r, c) = (i / self.cols, i % self.cols);
+        let pitch = BLOCK + STREET;
+        let x0 = STREET + c as f64 * pitch;
+        let y0 = STREET + r as f64 * pitch;
+        [x0, y0, x0 + BLOCK, y0 + BLOCK]
+    }
+
+    fn streets(&self) -> Vec<Street> {
+        let pitch = BLOCK + STREET;
+        let mut s: Vec<Street> = (0..=self.cols)
+            .map(|k| Street {
+                vertical: true,
+                at: k as f64 * pitch + STREET / 2.0,
+            })
+            .collect();
+        s.extend((0..=self.rows).map(|k| Street {
+            vertical: false,
+            at: k as f64 * pitch + STREET / 2.0,
+        }));
+        s
+    }
+
+    /// Length of a street (the world's extent along it).
+    fn length(&self, s: Street) -> f64 {
+        if s.vertical {
+            self.size[1]
+        } else {
+            self.size[0]
+        }
+    }
+
+    /// The point `along` the street, `across` metres from its centre line.
+    fn point(&self, s: Street, along: f64, across: f64, z: f64) -> [f64; 3] {
+        if s.vertical {
+            [s.at + across, along, z]
+        } else {
+            [along, s.at + across, z]
+        }
+    }
+}
+
+/// Lane offset from the centre line for travel in direction `dir` (±1):
+/// right-hand traffic, lanes at a quarter of the street width.
+fn lane(s: Street, dir: f64) -> f64 {
+    if s.vertical {
+        dir * STREET / 4.0
+    } else {
+        -dir * STREET / 4.0
+    }
+}
+
+/// Unit vector along the street in direction `dir`.
+fn along_unit(s: Street, dir: f64) -> [f64; 3] {
+    if s.vertical {
+        [0.0, dir, 0.0]
+    } else {
+        [dir, 0.0, 0.0]
+    }
+}
+
+/// Draws the city for `cfg` (which must have passed `validate`).
+pub fn draw(cfg: &GenConfig) -> City {
+    let grid = Grid::new(cfg.blocks);
+    let top = HEIGHTS[HEIGHTS.len() - 1] + AIR_ABOVE;
+    let streets = grid.streets();
+
+    // Blocks: which are parks and no-fly, heights of the rest.
+    let mut rng = stream(cfg.seed, 1);
+    let n = cfg.blocks;
+    let n_nofly = if n >= 4 { (n / 12).max(1) } else { 0 };
+    let n_park = n / 6;
+    let mut order: Vec<usize> = (0..n).collect();
+    order.shuffle(&mut rng);
+    let mut blocks: Vec<BlockUse> = (0..n)
+        .map(|_| BlockUse::Building(HEIGHTS[rng.gen_range(0..HEIGHTS.len())]))
+        .collect();
+    for &i in &order[..n_park] {
+        blocks[i] = BlockUse::Park;
+    }
+    for &i in &order[n_park..n_park + n_nofly] {
+        blocks[i] = BlockUse::NoFly;
+    }
+    let mut obstacles = Vec::new();
+    for (i, b) in blocks.iter().enumerate() {
+        let f = grid.block(i);
+        let (r, c) = (i / grid.cols, i % grid.cols);
+        match *b {
+            BlockUse::Building(h) => obstacles.push(StaticObstacle {
+                name: format!("building-r{r}c{c}"),
+                kind: ObstacleKind::Building,
+                min: [f[0], f[1], 0.0],
+                max: [f[2], f[3], h],
+            }),
+            BlockUse::NoFly => obstacles.push(StaticObstacle {
+                name: format!("no-fly-r{r}c{c}"),
+                kind: ObstacleKind::NoFly,
+                min: [f[0], f[1], 0.0],
+                max: [f[2], f[3], top],
+            }),
+            BlockUse::Park => {}
+        }
+    }
+
+    // Agents: speed, radius and capacity differ; capacities sum to >= tasks.
+    let mut rng = stream(cfg.seed, 2);
+    let cap_base = cfg.tasks.div_ceil(cfg.agents).max(1) as i64;
+    let mut agents = Vec::with_capacity(cfg.agents);
+    let mut caps = Vec::with_capacity(cfg.agents);
+    let mut starts: Vec<[f64; 3]> = Vec::new();
+    for i in 0..cfg.agents {
+        let speed = SPEEDS[rng.gen_range(0..SPEEDS.len())];
+        let radius = RADII[rng.gen_range(0..RADII.len())];
+        let lo = if cap_base >= 2 { -1 } else { 0 };
+        caps.push(cap_base + rng.gen_range(lo..=1));
+        // A street point at least 5 m from the other starts (a bounded
+        // number of tries; the streets have room for thousands).
+        let mut p = [0.0; 3];
+        for _ in 0..1000 {
+            let s = streets[rng.gen_range(0..streets.len())];
+            let len = grid.length(s);
+            let along = r1(rng.gen_range(2.0..len - 2.0));
+            let across = r1(rng.gen_range(-(STREET / 2.0 - 2.0)..STREET / 2.0 - 2.0));
+            let z = (rng.gen_range(16..=28) as f64) / 2.0;
+            p = grid.point(s, along, across, z);
+            let d2 = |q: &[f64; 3]| (0..3).map(|k| (p[k] - q[k]).powi(2)).sum::<f64>();
+            if starts.iter().all(|q| d2(q) >= 25.0) {
+                break;
+            }
+        }
+        starts.push(p);
+        agents.push(AgentSpec {
+            name: format!("uav-{i:02}"),
+            start: p,
+            max_speed: Some(speed),
+            capacity: None,
+            radius: Some(radius),
+        });
+    }
+    // Top up the smallest capacities until the team can hold every task.
+    while caps.iter().sum::<i64>() < cfg.tasks as i64 {
+        let (i, _) = caps
+            .iter()
+            .enumerate()
+            .min_by_key(|(i, c)| (**c, *i))
+            .expect("at least one agent");
+        caps[i] += 1;
+    }
+    for (a, c) in agents.iter_mut().zip(&caps) {
+        a.capacity = Some(*c);
+    }
+    let cap_max = *caps.iter().max().expect("at least one agent") as f64;
+    let v_min = agents
+        .iter()
+        .filter_map(|a| a.max_speed)
+        .fold(f64::INFINITY, f64::min);
+    // Long enough for the fullest bundle of half-diagonal legs at the
+    // slowest speed, in whole tens of seconds.
+    let diag = grid.size[0].hypot(grid.size[1]);
+    let horizon = ((0.5 * (cap_max + 1.0) * diag / v_min / 10.0).ceil() * 10.0).clamp(60.0, 600.0);
+    // Any feasible path costs less than this (time <= horizon, plus the
+    // distance and smoothness terms), so every reachable task is worth a bid.
+    let reward_base = (2.0 * horizon / 10.0).ceil() * 10.0;
+
+    // Street traffic: boxes driving the whole street in a lane.
+    let mut rng = stream(cfg.seed, 3);
+    let margin = 1.0;
+    let mut moving_obstacles = Vec::with_capacity(cfg.moving_obstacles);
+    for k in 0..cfg.moving_obstacles {
+        let s = streets[rng.gen_range(0..streets.len())];
+        let dir = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
+        let len_box = 10.0;
+        let height = rng.gen_range(3..=TRAFFIC_MAX_HEIGHT as i32) as f64;
+        let speed = (rng.gen_range(12..=24) as f64) / 2.0;
+        let start = rng.gen_range(0..=(horizon / 2.0) as i32) as f64;
+        let l = grid.length(s);
+        let run = l - 2.0 * margin - len_box;
+        let end = (start + run / speed).min(horizon);
+        let end = (end * 10.0).floor() / 10.0;
+        // Box corner (lowest along-coordinate) when it appears.
+        let a0 = if dir > 0.0 {
+            margin
+        } else {
+            l - margin - len_box
+        };
+        let off = lane(s, dir);
+        let lo_s = grid.point(s, a0, off - 1.5, 0.0);
+        let hi_s = grid.point(s, a0 + len_box, off + 1.5, height);
+        let (lo_s, hi_s) = (
+            [lo_s[0].min(hi_s[0]), lo_s[1].min(hi_s[1]), 0.0],
+            [lo_s[0].max(hi_s[0]), lo_s[1].max(hi_s[1]), height],
+        );
+        let u = along_unit(s, dir);
+        let v = [u[0] * speed, u[1] * speed, 0.0];
+        moving_obstacles.push(MovingObstacle {
+            name: format!("traffic-{}", k + 1),
+            min: [0, 1, 2].map(|i| mm(lo_s[i] - v[i] * start)),
+            max: [0, 1, 2].map(|i| mm(hi_s[i] - v[i] * start)),
+            velocity: v,
+            start,
+            end: Some(end),
+        });
+    }
+
+    // Tasks: rooftop, street and vehicle rendezvous.
+    let mut rng = stream(cfg.seed, 4);
+    let roofs: Vec<(usize, f64)> = blocks
+        .iter()
+        .enumerate()
+        .filter_map(|(i, b)| match b {
+            BlockUse::Building(h) => Some((i, *h)),
+            _ => None,
+        })
+        .collect();
+    let m = cfg.tasks;
+    let n_vehicle = (m as f64 * 0.25).round() as usize;
+    let n_roof = if roofs.is_empty() {
+        0
+    } else {
+        ((m as f64 * 0.4).round() as usize).min(m - n_vehicle)
+    };
+    let n_street = m - n_vehicle - n_roof;
+    let mut tasks = Vec::with_capacity(m);
+    let mut kinds = Vec::with_capacity(m);
+    let reward = |rng: &mut ChaCha8Rng| reward_base + 10.0 * rng.gen_range(0..=5) as f64;
+    // A static task gets an arrival window 30 % of the time.
+    let window = |rng: &mut ChaCha8Rng| -> Option<[f64; 2]> {
+        if rng.gen_bool(0.3) {
+            let a = rng.gen_range(0..=(horizon / 2.0) as i32) as f64;
+            let w = rng.gen_range((0.3 * horizon) as i32..=(0.5 * horizon) as i32) as f64;
+            Some([a, (a + w).min(horizon)])
+        } else {
+            None
+        }
+    };
+    for k in 0..n_roof {
+        let (b, h) = roofs[rng.gen_range(0..roofs.len())];
+        let f = grid.block(b);
+        let inset = 4.0;
+        let x = r1(rng.gen_range(f[0] + inset..f[2] - inset));
+        let y = r1(rng.gen_range(f[1] + inset..f[3] - inset));
+        let z = h + (rng.gen_range(4..=10) as f64) / 2.0;
+        tasks.push(Task {
+            name: format!("roof-{}", k + 1),
+            position: [x, y, z],
+            velocity: [0.0; 3],
+            window: window(&mut rng),
+            reward: reward(&mut rng),
+            // A short delivery on the roof; no traffic up there.
+            duration: 2.0,
+        });
+        kinds.push(TaskKind::Rooftop);
+    }
+    for k in 0..n_street {
+        let s = streets[rng.gen_range(0..streets.len())];
+        let len = grid.length(s);
+        let along = r1(rng.gen_range(2.0..len - 2.0));
+        let across = r1(rng.gen_range(-(STREET / 2.0 - 2.0)..STREET / 2.0 - 2.0));
+        let z = (rng.gen_range(4..=24) as f64) / 2.0;
+        tasks.push(Task {
+            name: format!("street-{}", k + 1),
+            position: grid.point(s, along, across, z),
+            velocity: [0.0; 3],
+            window: window(&mut rng),
+            reward: reward(&mut rng),
+            duration: 0.0,
+        });
+        kinds.push(TaskKind::Street);
+    }
+    for k in 0..n_vehicle {
+        let s = streets[rng.gen_range(0..streets.len())];
+        let dir = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
+        let speed = (rng.gen_range(8..=18) as f64) / 2.0;
+        // Above the vehicle's roof, above any inflated traffic box.
+        let z = (rng.gen_range(14..=18) as f64) / 2.0;
+        let l = grid.length(s);
+        let t_a = rng.gen_range(0..=(0.4 * horizon) as i32) as f64;
+        let t_b = ((t_a + (l - 4.0) / speed).min(horizon) * 10.0).floor() / 10.0;
+        let a0 = if dir > 0.0 { 2.0 } else { l - 2.0 };
+        let p_a = grid.point(s, a0, lane(s, dir), z);
+        let u = along_unit(s, dir);
+        let v = [u[0] * speed, u[1] * speed, 0.0];
+        tasks.push(Task {
+            name: format!("vehicle-{}", k + 1),
+            position: [0, 1, 2].map(|i| mm(p_a[i] - v[i] * t_a)),
+            velocity: v,
+            window: Some([t_a, t_b]),
+            reward: reward(&mut rng),
+            duration: 0.0,
+        });
+        kinds.push(TaskKind::Vehicle);
+    }
+
+    let name = cfg
+        .name
+        .clone()
+        .unwrap_or_else(|| format!("city-{}x{}-s{}", cfg.agents, cfg.tasks, cfg.seed));
+    let file = ScenarioFile {
+        mission: Mission {
+            name,
+            horizon,
+            seed: cfg.seed,
+        },
+        world: World {
+            min: [0.0, 0.0, 0.0],
+            max: [grid.size[0], grid.size[1], top],
+            obstacles,
+            moving_obstacles,
+        },
+        agent_defaults: AgentDefaults {
+            max_speed: SPEEDS[1],
+            capacity: cap_base,
+            radius: RADII[0],
+        },
+        agents,
+        tasks,
+        planner: Planner::default(),
+        comms: Comms {
+            topology: cfg.topology.clone(),
+            base_port: cfg.base_port,
+            ..Comms::default()
+        },
+        netem: None,
+    };
+    City {
+        file,
+        kinds,
+        cols: grid.cols,
+        rows: grid.rows,
+        blocks,
+    }
+}
