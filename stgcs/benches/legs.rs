@@ -46,7 +46,7 @@ fn legs(c: &mut Criterion) {
             "{file} agent {agent} -> {task}: world {} sets / {} edges (built in {:.0} ms); solved {} sets / {} edges; \
              {:?} cost {:.4} lb {:.4}; relaxation {:.1} ms, rounding {:.1} ms, solve {:.1} ms, leg {:.1} ms; caps {}",
             g.num_sets(), p.num_edges(), g.build_ms(), leg.plan.num_sets, leg.plan.num_edges, leg.plan.status,
-            leg.plan.cost, leg.plan.lower_bound, leg.plan.relaxation_ms, leg.plan.rounding_ms, leg.plan.solve_ms,
+            leg.plan.cost, leg.plan.lower_bound.unwrap_or(f64::NAN), leg.plan.relaxation_ms, leg.plan.rounding_ms, leg.plan.solve_ms,
             leg.total_ms, leg.caps.len()
         );
         group.bench_function(format!("leg/{file}/{}->{task}", a.name), |b| {

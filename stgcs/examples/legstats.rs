@@ -42,7 +42,7 @@ fn main() {
         let pl = &leg.plan;
         println!(
             "{:>18}: {:?} cost {:.4} lb {:.4} arr {:.3} sets {} edges {} caps {:?} relax {:.1} round {:.1} solve {:.1} total {:.1} ms path {:?}",
-            t.name, pl.status, pl.cost, pl.lower_bound, pl.arrival_time, pl.num_sets, pl.num_edges, leg.caps,
+            t.name, pl.status, pl.cost, pl.lower_bound.unwrap_or(f64::NAN), pl.arrival_time, pl.num_sets, pl.num_edges, leg.caps,
             pl.relaxation_ms, pl.rounding_ms, pl.solve_ms, leg.total_ms, pl.set_path
         );
         for a in &leg.attempts {

@@ -114,14 +114,51 @@ pub enum PlanStatus {
     NumericalTrouble,
 }
 
+/// Why a leg has no trajectory (set with [`PlanStatus::Infeasible`] and
+/// [`PlanStatus::NumericalTrouble`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NoPlanReason {
+    /// A non-finite coordinate, or a departure outside [0, horizon].
+    InvalidQuery,
+    /// Even in free space the agent cannot reach the target inside its
+    /// window (or the window closes before the departure).
+    WindowUnreachable,
+    /// The departure point lies in no free set (inside an obstacle then).
+    DepartureBlocked,
+    /// The target is inside an obstacle for its whole window.
+    TargetBlocked,
+    /// No chain of passable contacts joins the departure's sets to the
+    /// target's sets: free space does not connect them in time at v_max.
+    NotConnected,
+    /// The relaxation or every rounded path failed numerically.
+    Numerical,
+}
+
+/// Where a reported lower bound comes from. Either is a bound of the
+/// problem (the decomposition is exact), not only of one pruned graph.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoundSource {
+    /// The GCS relaxation's optimum on a graph that provably holds the optimum.
+    Relaxation,
+    /// The obstacle-free cost (the relaxation gave no certified bound).
+    FreeSpace,
+}
+
 /// One planned leg.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Plan {
     pub status: PlanStatus,
     /// Cost of `control_points` (spec cost definition); +inf unless solved.
     pub cost: f64,
-    /// The relaxation's optimum; a lower bound on every feasible cost.
-    pub lower_bound: f64,
+    /// A lower bound on the cost of every feasible trajectory of the leg;
+    /// `None` when none is certified (then `bound_source` is `None` too).
+    pub lower_bound: Option<f64>,
+    /// What certified `lower_bound`.
+    pub bound_source: Option<BoundSource>,
+    /// Why there is no trajectory; `None` when solved.
+    pub reason: Option<NoPlanReason>,
     /// τ of the final control point; NaN unless solved.
     pub arrival_time: f64,
     /// Indices of the visited sets in the world graph.

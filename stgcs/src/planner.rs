@@ -5,7 +5,9 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use crate::gcs::{self, GcsOptions, GcsProblem, GcsResult, GcsSet, GcsSource, GcsTarget};
-use crate::{Departure, Plan, PlanStatus, Result, StgcsError, Target, WorldGraph};
+use crate::{
+    BoundSource, Departure, NoPlanReason, Plan, PlanStatus, Result, StgcsError, Target, WorldGraph,
+};
 
 /// Relative gap between the rounded cost and the relaxation bound above
 /// which rounding is repeated once with a larger budget.
@@ -270,43 +272,26 @@ impl Planner {
             .all(|v| v.is_finite())
             && t0.is_finite();
         if !finite || t0 < 0.0 || t0 > h {
+            leg.plan.reason = Some(NoPlanReason::InvalidQuery);
             return leg;
         }
         let w0 = to.window[0].max(t0);
         let w1 = to.window[1].min(h);
-        if w0 > w1 {
+        // Cheapest obstacle-free arrival: a lower bound on any leg's cost.
+        let Some(c_free) = self.free_space_cost(from, to) else {
+            leg.plan.reason = Some(NoPlanReason::WindowUnreachable);
             return leg;
-        }
+        };
         let x0 = [s0[0], s0[1], s0[2], t0];
         let sources = self.source_sets(&x0);
         if sources.is_empty() {
+            leg.plan.reason = Some(NoPlanReason::DepartureBlocked);
             return leg;
         }
-        // Cheapest obstacle-free arrival: a lower bound on any leg's cost.
-        let reach = |tf: f64| {
-            let q = to.position_at(tf);
-            norm3(&[q[0] - s0[0], q[1] - s0[1], q[2] - s0[2]]) - st.max_speed * (tf - t0)
-        };
-        let free_cost = |tf: f64| {
-            let q = to.position_at(tf);
-            w.time * (tf - t0) + w.distance * norm3(&[q[0] - s0[0], q[1] - s0[1], q[2] - s0[2]])
-        };
-        let c_free = {
-            let f = |tf: f64| {
-                let r = reach(tf);
-                if r > 0.0 {
-                    1e9 + r
-                } else {
-                    free_cost(tf)
-                }
-            };
-            // reach is convex, so minimise it first to know the window is reachable.
-            let (_, r) = min_convex(w0, w1, &reach);
-            if r > EPS {
-                return leg;
-            }
-            min_convex(w0, w1, &|tf| f(tf).max(free_cost(tf))).1
-        };
+        if !(0..self.graph.num_sets()).any(|i| self.target_span(i, to, w0, w1).is_some()) {
+            leg.plan.reason = Some(NoPlanReason::TargetBlocked);
+            return leg;
+        }
         // Cost caps: a guess above the free-space cost, doubled, then none.
         let mut caps = Vec::new();
         if self.pruning && w.time > 0.0 {
@@ -344,8 +329,8 @@ impl Planner {
                     });
                 }
                 Some((mut prob, map)) => {
-                    let mut r = gcs::solve(&prob);
-                    if r.status == PlanStatus::NumericalTrouble && r.lower_bound.is_finite() {
+                    let (mut r, stats) = gcs::solve_with_stats(&prob);
+                    if r.status == PlanStatus::NumericalTrouble && stats.paths > 0 {
                         // The relaxation solved but rounding found no feasible
                         // path: retry once with 5x the paths and 10x the walks.
                         let mut more = prob.clone();
@@ -422,7 +407,10 @@ impl Planner {
                 if b.0 <= cap * (1.0 + 1e-9) {
                     // The optimum costs <= b.0 <= cap, so it lies in this
                     // capped graph: its relaxation bound is global.
-                    leg.plan.lower_bound = lb;
+                    if lb.is_finite() {
+                        leg.plan.lower_bound = Some(lb);
+                        leg.plan.bound_source = Some(BoundSource::Relaxation);
+                    }
                     break;
                 }
                 // Widen towards the best cost found (reached, it confirms by
@@ -456,19 +444,25 @@ impl Planner {
             leg.plan.arrival_time = cps.last().and_then(|c| c.last()).map_or(f64::NAN, |p| p[3]);
             leg.plan.set_path = path;
             leg.plan.control_points = cps;
+            if leg.plan.lower_bound.is_none_or(|b| !b.is_finite()) {
+                // The confirming relaxation gave no certified bound: the
+                // obstacle-free cost is still one, of every trajectory.
+                leg.plan.lower_bound = Some(c_free);
+                leg.plan.bound_source = Some(BoundSource::FreeSpace);
+            }
         } else if trouble {
             leg.plan.status = PlanStatus::NumericalTrouble;
-            // No certified relaxation bound: the obstacle-free cost is one.
-            leg.plan.lower_bound = c_free;
-        }
-        if leg.plan.status == PlanStatus::Solved && !leg.plan.lower_bound.is_finite() {
-            // The confirming relaxation gave no bound (numerics): fall back
-            // to the obstacle-free cost, a valid bound on every leg.
-            leg.plan.lower_bound = c_free;
+            leg.plan.reason = Some(NoPlanReason::Numerical);
+        } else {
+            // The window is reachable in free space and the target is free
+            // at some time in it, yet no graph (up to the uncapped one) has
+            // a passable source-to-target path, or its relaxation is
+            // infeasible: the free space does not connect them in time.
+            leg.plan.reason = Some(NoPlanReason::NotConnected);
         }
         if let Some(r) = leg.result.as_mut() {
             if leg.plan.status == PlanStatus::Solved {
-                r.lower_bound = leg.plan.lower_bound;
+                r.lower_bound = leg.plan.lower_bound.unwrap_or(f64::NEG_INFINITY);
             }
             r.relaxation_ms = relax_ms;
             r.rounding_ms = round_ms;
@@ -610,6 +604,27 @@ impl Planner {
         false
     }
 
+    /// The times τ ∈ [lo, hi] at which the target line (p + vτ, τ) is in
+    /// set `i` (an interval, as the set is convex); `None` if never.
+    fn target_span(&self, i: usize, to: &Target, lo: f64, hi: f64) -> Option<(f64, f64)> {
+        let (a, b) = self.graph.set(i);
+        let (mut lo, mut hi) = (lo, hi);
+        for (r, &bb) in a.iter().zip(b) {
+            let coef = r[0] * to.velocity[0] + r[1] * to.velocity[1] + r[2] * to.velocity[2] + r[3];
+            let rhs = bb - (r[0] * to.position[0] + r[1] * to.position[1] + r[2] * to.position[2]);
+            if coef.abs() < 1e-12 {
+                if rhs < -1e-9 {
+                    return None;
+                }
+            } else if coef > 0.0 {
+                hi = hi.min((rhs + 1e-9) / coef);
+            } else {
+                lo = lo.max((rhs + 1e-9) / coef);
+            }
+        }
+        (lo <= hi).then_some((lo, hi))
+    }
+
     /// The pruned problem of a leg under cost cap `cap` (+inf: window
     /// only), without solving it; `None` when pruning leaves no path.
     /// For diagnostics, benchmarks and export of a chosen cap.
@@ -702,30 +717,9 @@ impl Planner {
             }
         }
         // Target sets: the target line (p + vτ, τ), τ ∈ [w0, t_end], meets the set.
-        let mut is_target = vec![false; n];
-        for (i, t) in is_target.iter_mut().enumerate() {
-            if !keep[i] {
-                continue;
-            }
-            let (a, b) = g.set(i);
-            let (mut lo, mut hi) = (w0, t_end);
-            for (r, &bb) in a.iter().zip(b) {
-                let coef =
-                    r[0] * to.velocity[0] + r[1] * to.velocity[1] + r[2] * to.velocity[2] + r[3];
-                let rhs =
-                    bb - (r[0] * to.position[0] + r[1] * to.position[1] + r[2] * to.position[2]);
-                if coef.abs() < 1e-12 {
-                    if rhs < -1e-9 {
-                        lo = f64::INFINITY;
-                    }
-                } else if coef > 0.0 {
-                    hi = hi.min((rhs + 1e-9) / coef);
-                } else {
-                    lo = lo.max((rhs + 1e-9) / coef);
-                }
-            }
-            *t = lo <= hi;
-        }
+        let is_target: Vec<bool> = (0..n)
+            .map(|i| keep[i] && self.target_span(i, to, w0, t_end).is_some())
+            .collect();
         // Passable edges between kept sets whose junction passes the same test.
         let q = Query {
             s0,
@@ -859,7 +853,9 @@ fn infeasible_plan() -> Plan {
     Plan {
         status: PlanStatus::Infeasible,
         cost: f64::INFINITY,
-        lower_bound: f64::INFINITY,
+        lower_bound: None,
+        bound_source: None,
+        reason: None,
         arrival_time: f64::NAN,
         set_path: Vec::new(),
         control_points: Vec::new(),

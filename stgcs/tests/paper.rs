@@ -21,8 +21,8 @@ fn check(
     let rep = verify::verify_trajectory(sc, agent, &plan.control_points, &[(t, plan.arrival_time)]);
     assert!(rep.ok(), "{task}: {:?}", rep.violations);
     assert!(
-        plan.lower_bound <= plan.cost * (1.0 + 1e-6),
-        "{task}: lb {} cost {}",
+        plan.lower_bound.unwrap() <= plan.cost * (1.0 + 1e-6),
+        "{task}: lb {:?} cost {}",
         plan.lower_bound,
         plan.cost
     );
@@ -89,10 +89,10 @@ fn exp1_long_leg_is_within_two_percent_of_its_bound() {
         time: 0.0,
     };
     let plan = check(&sc, 0, &p, start, "North");
-    let gap = (plan.cost - plan.lower_bound) / plan.cost;
+    let gap = (plan.cost - plan.lower_bound.unwrap()) / plan.cost;
     assert!(
         gap <= 0.02,
-        "cost {} lb {} gap {:.2} %",
+        "cost {} lb {:?} gap {:.2} %",
         plan.cost,
         plan.lower_bound,
         100.0 * gap

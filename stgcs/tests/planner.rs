@@ -27,8 +27,8 @@ fn check_verified(sc: &scenario::Scenario, plan: &stgcs::Plan, target: &Target) 
     // The plan's cost is a real cost: above its own lower bound (up to the
     // interior-point solver's accuracy).
     assert!(
-        plan.lower_bound <= plan.cost * (1.0 + 1e-6) + 1e-9,
-        "lb {} > cost {}",
+        plan.lower_bound.expect("solved legs carry a bound") <= plan.cost * (1.0 + 1e-6) + 1e-9,
+        "lb {:?} > cost {}",
         plan.lower_bound,
         plan.cost
     );
@@ -389,7 +389,10 @@ reward = 1.0
     // And the whole solve without pruning agrees.
     let plan_full = full.plan(&d, &t);
     assert!(plan_full.cost >= best_full * (1.0 - 1e-5));
-    assert!(plan_full.lower_bound <= best_full + 1e-6 && leg.plan.lower_bound <= best_full + 1e-6);
+    assert!(
+        plan_full.lower_bound.unwrap() <= best_full + 1e-6
+            && leg.plan.lower_bound.unwrap() <= best_full + 1e-6
+    );
 }
 
 #[test]

@@ -134,6 +134,8 @@ fn main() -> ExitCode {
         "status": p.status,
         "cost": p.cost,
         "lower_bound": p.lower_bound,
+        "bound_source": p.bound_source,
+        "reason": p.reason,
         "arrival_time": p.arrival_time,
         "solve_ms": p.solve_ms,
         "num_sets": p.num_sets,

@@ -26,8 +26,7 @@
 //!
 //! **Statuses.** Clarabel `Solved` is accepted. `AlmostSolved` for the
 //! relaxation: its flows still guide rounding (every candidate is re-solved
-//! exactly), but no bound is certified, so `lower_bound` is 0 (costs are
-//! non-negative). `AlmostSolved` for a restriction, and `NumericalError`,
+//! exactly), but no bound is certified, so `lower_bound` is −inf (`null` in JSON). `AlmostSolved` for a restriction, and `NumericalError`,
 //! `InsufficientProgress`, `MaxIterations`, `MaxTime`: no solution.
 //! `PrimalInfeasible` (or no source→target walk at all) → `Infeasible`;
 //! a relaxation that fails numerically, or rounding that finds no feasible
@@ -507,7 +506,7 @@ pub fn solve_with_stats(p: &GcsProblem) -> (GcsResult, SolveStats) {
     r.relaxation_ms = ms(t1);
     match sol.outcome {
         Outcome::Solved => r.lower_bound = sol.cost_primal.min(sol.cost_dual),
-        Outcome::Almost => r.lower_bound = 0.0,
+        Outcome::Almost => r.lower_bound = f64::NEG_INFINITY,
         Outcome::Infeasible => {
             r.solve_ms = ms(t0);
             return (r, st);

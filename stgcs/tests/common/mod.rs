@@ -119,3 +119,9 @@ pub fn free(sc: &scenario::Scenario, r: f64, x: [f64; 4], margin: f64) -> Option
         Some(is_free)
     }
 }
+
+/// A planner for agent `agent` of `sc` (its radius and speed).
+pub fn planner_for(sc: &scenario::Scenario, agent: usize) -> Planner {
+    let g = Arc::new(WorldGraph::build(sc, sc.agents[agent].radius).expect("graph"));
+    Planner::new(g, PlannerSettings::from_scenario(sc, agent)).expect("planner")
+}
