@@ -1,10 +1,12 @@
 //! One agent's CBBA state machine: bundle building, consensus, release.
 
+use crate::bundle::{BundleSettings, BundleStats};
 use crate::consensus::{decide, outbids, Action, Side};
 use crate::message::{digest_of, CbbaMessage};
 use crate::mission::CommittedPath;
-use crate::scorer::Scorer;
+use crate::scorer::{PathEval, Scorer};
 use crate::{CbbaError, Result};
+use stgcs::Departure;
 
 /// What an agent needs to know about the mission.
 #[derive(Debug, Clone, PartialEq)]
@@ -17,6 +19,8 @@ pub struct AgentConfig {
     pub rewards: Vec<f64>,
     /// Cap each new bid at the previous bid in the bundle. Default true.
     pub bid_warping: bool,
+    /// How candidates are searched (pruning, threads); never changes bids.
+    pub bundle: BundleSettings,
 }
 
 impl AgentConfig {
@@ -30,12 +34,14 @@ impl AgentConfig {
             capacity: a.capacity,
             rewards: s.tasks.iter().map(|t| t.reward).collect(),
             bid_warping: s.planner.bid_warping,
+            bundle: BundleSettings::default(),
         };
         cfg.validate()?;
         Ok(cfg)
     }
 
     pub fn validate(&self) -> Result<()> {
+        self.bundle.validate()?;
         if self.id >= self.n_agents {
             return Err(CbbaError::Settings(format!(
                 "agent id {} out of range (n_agents = {})",
@@ -69,7 +75,21 @@ pub struct CbbaAgent {
     /// Counter of the last message processed directly from each agent.
     last_heard: Vec<Option<u64>>,
     dead: Vec<bool>,
+    /// Bundle-building counters (reported in the agent's result).
+    stats: BundleStats,
 }
+
+/// One greedy step's fixed inputs: the held path's plan and score.
+struct Step {
+    base: PathEval,
+    base_rewards: f64,
+    base_score: f64,
+    /// Bid warping's cap (+∞ without it or for the first task).
+    cap: f64,
+}
+
+/// The step's winner so far: (raw marginal score, task, insertion index).
+type Best = Option<(f64, usize, usize)>;
 
 impl CbbaAgent {
     pub fn new(cfg: AgentConfig) -> Result<CbbaAgent> {
@@ -84,6 +104,7 @@ impl CbbaAgent {
             counter: 0,
             last_heard: vec![None; n],
             dead: vec![false; n],
+            stats: BundleStats::default(),
             cfg,
         })
     }
@@ -120,6 +141,10 @@ impl CbbaAgent {
     /// Counter of the last message made.
     pub fn counter(&self) -> u64 {
         self.counter
+    }
+    /// Bundle-building counters, summed over every build so far.
+    pub fn bundle_stats(&self) -> BundleStats {
+        self.stats
     }
     pub fn is_dead(&self, k: usize) -> bool {
         self.dead.get(k).copied().unwrap_or(false)
@@ -160,7 +185,6 @@ impl CbbaAgent {
         if scorer.n_tasks() != self.n_tasks() {
             return false;
         }
-        let me = self.cfg.id;
         let mut grew = false;
         while self.bundle.len() < self.cfg.capacity {
             let base = scorer.evaluate(&self.path);
@@ -169,66 +193,204 @@ impl CbbaAgent {
                 break;
             }
             let base_rewards = self.rewards_of(&self.path);
-            let base_score = base_rewards - base.cost();
-            let cap = match (self.cfg.bid_warping, self.bundle.last()) {
-                (true, Some(&last)) => self.y[last],
-                _ => f64::INFINITY,
+            let step = Step {
+                base_score: base_rewards - base.cost(),
+                base,
+                base_rewards,
+                cap: match (self.cfg.bid_warping, self.bundle.last()) {
+                    (true, Some(&last)) => self.y[last],
+                    _ => f64::INFINITY,
+                },
             };
-            // (warped bid, raw bid, task, insertion index)
-            let mut best: Option<(f64, f64, usize, usize)> = None;
-            for j in 0..self.n_tasks() {
-                if self.bundle.contains(&j) {
-                    continue;
-                }
-                let (mut c, mut at) = (f64::NEG_INFINITY, 0);
-                let rewards = base_rewards + self.cfg.rewards[j];
-                for k in 0..=self.path.len() {
-                    let dep = if k == 0 {
-                        scorer.start()
-                    } else {
-                        base.legs[k - 1].next
-                    };
-                    let mut tail = Vec::with_capacity(self.path.len() - k + 1);
-                    tail.push(j);
-                    tail.extend_from_slice(&self.path[k..]);
-                    let t = scorer.evaluate_from(&dep, &tail);
-                    if !t.feasible {
-                        continue;
-                    }
-                    let cost = base.legs[..k]
-                        .iter()
-                        .chain(&t.legs)
-                        .fold(0.0, |a, l| a + l.cost);
-                    let delta = (rewards - cost) - base_score;
-                    if delta > c {
-                        (c, at) = (delta, k);
-                    }
-                }
-                if c == f64::NEG_INFINITY {
-                    continue;
-                }
-                let bid = c.min(cap);
-                let winnable = bid > 0.0
-                    && match self.z[j] {
-                        None => true,
-                        Some(w) => w != me && outbids(bid, me, self.y[j], w),
-                    };
-                let better = match best {
-                    None => true,
-                    Some((b, r, _, _)) => bid > b || (bid == b && c > r),
-                };
-                if winnable && better {
-                    best = Some((bid, c, j, at));
-                }
-            }
-            let Some((bid, _, j, at)) = best else { break };
+            let best = if self.cfg.bundle.pruning {
+                self.best_pruned(scorer, &step)
+            } else {
+                self.best_exhaustive(scorer, &step)
+            };
+            let Some((c, j, at)) = best else { break };
             self.bundle.push(j);
             self.path.insert(at, j);
-            self.y[j] = bid;
-            self.z[j] = Some(me);
+            self.y[j] = c.min(step.cap);
+            self.z[j] = Some(self.cfg.id);
             grew = true;
         }
         grew
+    }
+
+    /// Where the insertion at index `k` departs: the start or the meeting
+    /// of the task before it.
+    fn departure(scorer: &dyn Scorer, step: &Step, k: usize) -> Departure {
+        if k == 0 {
+            scorer.start()
+        } else {
+            step.base.legs[k - 1].next
+        }
+    }
+
+    /// The path from insertion index `k` on with `j` inserted there.
+    fn tail(&self, j: usize, k: usize) -> Vec<usize> {
+        let mut tail = Vec::with_capacity(self.path.len() - k + 1);
+        tail.push(j);
+        tail.extend_from_slice(&self.path[k..]);
+        tail
+    }
+
+    /// S(p ⊕ₖ j) − S(p), with `t` the evaluated tail; one expression for
+    /// both searches so that they agree to the bit.
+    fn marginal(&self, step: &Step, j: usize, k: usize, t: &PathEval) -> f64 {
+        let rewards = step.base_rewards + self.cfg.rewards[j];
+        let cost = step.base.legs[..k]
+            .iter()
+            .chain(&t.legs)
+            .fold(0.0, |a, l| a + l.cost);
+        (rewards - cost) - step.base_score
+    }
+
+    /// Whether a bid (already warped) on `j` would win it now.
+    fn winnable(&self, j: usize, bid: f64) -> bool {
+        let me = self.cfg.id;
+        bid > 0.0
+            && match self.z[j] {
+                None => true,
+                Some(w) => w != me && outbids(bid, me, self.y[j], w),
+            }
+    }
+
+    /// The reference search: every candidate, in (task, index) order. Per
+    /// task the best index (ties to the lowest); the best winnable task by
+    /// (warped bid, raw score), ties to the lowest task.
+    fn best_exhaustive(&mut self, scorer: &mut dyn Scorer, step: &Step) -> Best {
+        // (warped bid, raw bid, task, insertion index)
+        let mut best: Option<(f64, f64, usize, usize)> = None;
+        for j in 0..self.n_tasks() {
+            if self.bundle.contains(&j) {
+                continue;
+            }
+            let (mut c, mut at) = (f64::NEG_INFINITY, 0);
+            for k in 0..=self.path.len() {
+                self.stats.candidates += 1;
+                self.stats.solved += 1;
+                let dep = Self::departure(scorer, step, k);
+                let t = scorer.evaluate_from(&dep, &self.tail(j, k));
+                if !t.feasible {
+                    continue;
+                }
+                let delta = self.marginal(step, j, k, &t);
+                if delta > c {
+                    (c, at) = (delta, k);
+                }
+            }
+            if c == f64::NEG_INFINITY {
+                continue;
+            }
+            let bid = c.min(step.cap);
+            let better = match best {
+                None => true,
+                Some((b, r, _, _)) => bid > b || (bid == b && c > r),
+            };
+            if self.winnable(j, bid) && better {
+                best = Some((bid, c, j, at));
+            }
+        }
+        best.map(|(_, c, j, at)| (c, j, at))
+    }
+
+    /// The same choice as [`Self::best_exhaustive`], solving candidates
+    /// best optimistic score first.
+    ///
+    /// Since the warped bid min(c, cap) never decreases with c, the
+    /// reference picks the candidate of largest raw marginal score among
+    /// those whose own score makes its task winnable, ties to the lowest
+    /// (task, index): that candidate's score is its task's best, and any
+    /// other winnable task has a candidate scoring at least as high that is
+    /// also winnable. So with an upper bound u ≥ c per candidate, sorted by
+    /// (u desc, task, index), the search may stop at the first candidate
+    /// with u below the best exact score, or equal to it but after it in
+    /// (task, index) order: no later candidate can be better.
+    fn best_pruned(&mut self, scorer: &mut dyn Scorer, step: &Step) -> Best {
+        let base_cost = step.base.cost();
+        // (bound, task, index), and the tails to evaluate.
+        let mut cands: Vec<(f64, usize, usize)> = Vec::new();
+        let mut tails: Vec<(Departure, Vec<usize>)> = Vec::new();
+        let mut considered = 0u64;
+        for j in 0..self.n_tasks() {
+            if self.bundle.contains(&j) {
+                continue;
+            }
+            let r = self.cfg.rewards[j];
+            for k in 0..=self.path.len() {
+                considered += 1;
+                let dep = Self::departure(scorer, step, k);
+                let tail = self.tail(j, k);
+                let Some(lb) = scorer.cost_lower_bound(&dep, &tail) else {
+                    continue; // surely infeasible
+                };
+                let lb = if lb.is_nan() { f64::NEG_INFINITY } else { lb };
+                let replaced = step.base.legs[k..].iter().fold(0.0, |a, l| a + l.cost);
+                // c = R_j + (replaced legs) − (new legs) ≤ u; the margin
+                // covers rounding in `marginal`.
+                let margin = 1e-9
+                    * (1.0
+                        + r.abs()
+                        + replaced.abs()
+                        + lb.abs()
+                        + step.base_rewards.abs()
+                        + base_cost);
+                let u = r + replaced - lb + margin;
+                if !self.winnable(j, u.min(step.cap)) {
+                    continue;
+                }
+                cands.push((u, j, k));
+                tails.push((dep, tail));
+            }
+        }
+        let mut order: Vec<usize> = (0..cands.len()).collect();
+        order.sort_by(|&a, &b| {
+            let (x, y) = (cands[a], cands[b]);
+            y.0.total_cmp(&x.0).then((x.1, x.2).cmp(&(y.1, y.2)))
+        });
+        let can_beat = |best: &Best, (u, j, k): (f64, usize, usize)| match *best {
+            None => true,
+            Some((c, bj, bk)) => u > c || (u == c && (j, k) < (bj, bk)),
+        };
+        let (batch, threads) = (self.cfg.bundle.batch, self.cfg.bundle.threads);
+        let mut best: Best = None;
+        let mut solved = 0u64;
+        let mut next = 0;
+        while next < order.len() {
+            let mut end = next;
+            while end < order.len() && end - next < batch && can_beat(&best, cands[order[end]]) {
+                end += 1;
+            }
+            if end == next {
+                break;
+            }
+            let round: Vec<(Departure, Vec<usize>)> =
+                order[next..end].iter().map(|&i| tails[i].clone()).collect();
+            let evals = scorer.evaluate_many(&round, threads);
+            debug_assert_eq!(evals.len(), round.len(), "scorer lost a path");
+            solved += round.len() as u64;
+            for (&i, t) in order[next..end].iter().zip(&evals) {
+                let (u, j, k) = cands[i];
+                if !t.feasible {
+                    continue;
+                }
+                let c = self.marginal(step, j, k, t);
+                debug_assert!(c <= u, "bound {u} below the score {c} of task {j} at {k}");
+                let better = match best {
+                    None => true,
+                    Some((b, bj, bk)) => c > b || (c == b && (j, k) < (bj, bk)),
+                };
+                if better && self.winnable(j, c.min(step.cap)) {
+                    best = Some((c, j, k));
+                }
+            }
+            next = end;
+        }
+        self.stats.candidates += considered;
+        self.stats.solved += solved;
+        self.stats.pruned += considered - solved;
+        best
     }
 
     /// Consensus with one incoming message, then release of outbid tasks.

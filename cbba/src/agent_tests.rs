@@ -33,6 +33,7 @@ fn agent(
         capacity,
         rewards: tasks.iter().map(|t| t.reward).collect(),
         bid_warping: warping,
+        bundle: Default::default(),
     })
     .unwrap()
 }
@@ -281,7 +282,8 @@ fn config_validation() {
         n_agents: 3,
         capacity: 1,
         rewards: vec![],
-        bid_warping: true
+        bid_warping: true,
+        bundle: Default::default(),
     })
     .is_err());
     assert!(CbbaAgent::new(AgentConfig {
@@ -289,9 +291,26 @@ fn config_validation() {
         n_agents: 1,
         capacity: 1,
         rewards: vec![f64::NAN],
-        bid_warping: true
+        bid_warping: true,
+        bundle: Default::default(),
     })
     .is_err());
+    for (threads, batch) in [(0, 2), (257, 2), (1, 0), (1, 1025)] {
+        let err = CbbaAgent::new(AgentConfig {
+            id: 0,
+            n_agents: 1,
+            capacity: 1,
+            rewards: vec![1.0],
+            bid_warping: true,
+            bundle: BundleSettings {
+                threads,
+                batch,
+                ..Default::default()
+            },
+        })
+        .unwrap_err();
+        assert!(err.to_string().contains("bundle"), "{err}");
+    }
 }
 
 mod props {

@@ -64,6 +64,8 @@
 //! [`stgcs::Planner`], cached by exact departure state and task).
 
 mod agent;
+mod bound;
+mod bundle;
 mod consensus;
 mod message;
 mod mission;
@@ -74,6 +76,7 @@ mod stgcs_scorer;
 mod straight;
 
 pub use agent::{AgentConfig, CbbaAgent};
+pub use bundle::{BundleSettings, BundleStats};
 pub use consensus::{decide, Action, Decision, Side};
 pub use message::{digest_of, CbbaMessage, Invalid};
 pub use mission::{mission_duration, CommittedPath};

@@ -74,6 +74,31 @@ pub trait Scorer: Send {
         None
     }
 
+    /// A lower bound on the total cost of the legs [`Scorer::evaluate_from`]
+    /// would plan for `path` from `from`, or `None` when that evaluation is
+    /// surely infeasible. Bundle building prunes with it, so it must be
+    /// admissible: never above the planned cost, and `None` only if the
+    /// evaluation would be infeasible. The default knows nothing (−∞) and
+    /// so prunes nothing.
+    fn cost_lower_bound(&self, _from: &Departure, _path: &[usize]) -> Option<f64> {
+        Some(f64::NEG_INFINITY)
+    }
+
+    /// Evaluates several paths, each from its own departure, in order.
+    /// Results and counters must equal calling [`Scorer::evaluate_from`] on
+    /// each in turn; an implementation may plan their legs on up to
+    /// `threads` threads (the default plans one after another).
+    fn evaluate_many(
+        &mut self,
+        paths: &[(Departure, Vec<usize>)],
+        _threads: usize,
+    ) -> Vec<PathEval> {
+        paths
+            .iter()
+            .map(|(from, path)| self.evaluate_from(from, path))
+            .collect()
+    }
+
     /// Plans the legs of `path` from [`Scorer::start`], chained in time.
     fn evaluate(&mut self, path: &[usize]) -> PathEval {
         let start = self.start();
@@ -168,6 +193,16 @@ impl Scorer for AnyScorer {
     }
     fn leg_plans(&mut self, path: &[usize]) -> Option<Vec<Arc<Plan>>> {
         self.inner().leg_plans(path)
+    }
+    fn cost_lower_bound(&self, from: &Departure, path: &[usize]) -> Option<f64> {
+        self.inner_ref().cost_lower_bound(from, path)
+    }
+    fn evaluate_many(
+        &mut self,
+        paths: &[(Departure, Vec<usize>)],
+        threads: usize,
+    ) -> Vec<PathEval> {
+        self.inner().evaluate_many(paths, threads)
     }
 }
 

@@ -1,11 +1,13 @@
 //! ST-GCS legs, cached by exact departure state and task.
 
 use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
 use stgcs::{Departure, Plan, PlanStatus, Planner, Target, WorldGraph};
 
-use crate::scorer::{agent_of, Leg, Scorer, ScorerStats};
+use crate::bound::chain_bound;
+use crate::scorer::{agent_of, Leg, PathEval, Scorer, ScorerStats};
 use crate::straight::intercept;
 use crate::Result;
 
@@ -79,6 +81,13 @@ impl StgcsScorer {
         self.cache.get(&key(from, task))
     }
 
+    /// The shortest a leg can take: one Bezier curve of `order` steps of at
+    /// least `min_dt` each.
+    fn min_leg_time(&self) -> f64 {
+        let st = self.planner.settings();
+        f64::from(st.order) * st.min_dt
+    }
+
     fn plan(&mut self, from: &Departure, task: usize) -> Option<Arc<Plan>> {
         let k = key(from, task);
         if let Some(p) = self.cache.get(&k) {
@@ -94,6 +103,38 @@ impl StgcsScorer {
         self.cache.insert(k, plan.clone());
         Some(plan)
     }
+}
+
+/// Plans every job, on up to `threads` scoped threads pulling jobs in
+/// order; results in job order (each solve is deterministic, so which
+/// thread ran it does not matter).
+fn solve_all(planner: &Planner, jobs: &[(LegKey, Departure, Target)], threads: usize) -> Vec<Plan> {
+    let workers = threads.min(jobs.len());
+    if workers <= 1 {
+        return jobs.iter().map(|(_, d, t)| planner.plan(d, t)).collect();
+    }
+    let next = AtomicUsize::new(0);
+    let mut done: Vec<(usize, Plan)> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..workers)
+            .map(|_| {
+                s.spawn(|| {
+                    let mut mine = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, Ordering::Relaxed);
+                        let Some((_, d, t)) = jobs.get(i) else { break };
+                        mine.push((i, planner.plan(d, t)));
+                    }
+                    mine
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+            .collect()
+    });
+    done.sort_unstable_by_key(|(i, _)| *i);
+    done.into_iter().map(|(_, p)| p).collect()
 }
 
 /// The leg a solved plan describes; `None` unless solved with finite numbers.
@@ -133,6 +174,90 @@ impl Scorer for StgcsScorer {
 
     fn stats(&self) -> ScorerStats {
         self.stats
+    }
+
+    /// The planner's cost is w_time · (arrival − departure) + w_distance ·
+    /// control-polygon length + w_smooth · (≥ 0): summed over the legs, the
+    /// times telescope to the last arrival minus the first departure and
+    /// the service times between, and each polygon is no shorter than the
+    /// straight chord (see `bound`).
+    fn cost_lower_bound(&self, from: &Departure, path: &[usize]) -> Option<f64> {
+        let b = chain_bound(
+            from,
+            path,
+            &self.targets,
+            &self.durations,
+            self.max_speed,
+            self.min_leg_time(),
+        )?;
+        let w = self.planner.settings().weights;
+        Some(w.time * b.total_time(from) + w.distance * b.dist)
+    }
+
+    /// Plans the paths leg by leg in waves (every path's first leg, then
+    /// every second leg, ...): the distinct legs of a wave that are not
+    /// cached are solved on up to `threads` threads. Each leg request is
+    /// a solve, a cache hit or pruned exactly as in one-by-one evaluation
+    /// (a leg asked twice is solved once), so the counters and the cache
+    /// do not depend on `threads`.
+    fn evaluate_many(
+        &mut self,
+        paths: &[(Departure, Vec<usize>)],
+        threads: usize,
+    ) -> Vec<PathEval> {
+        let mut out: Vec<PathEval> = paths
+            .iter()
+            .map(|_| PathEval {
+                legs: Vec::new(),
+                feasible: true,
+            })
+            .collect();
+        let mut dep: Vec<Departure> = paths.iter().map(|p| p.0).collect();
+        for depth in 0.. {
+            // (path, leg key; None = pruned) in path order.
+            let mut wave: Vec<(usize, Option<LegKey>)> = Vec::new();
+            let mut jobs: Vec<(LegKey, Departure, Target)> = Vec::new();
+            let mut queued = std::collections::BTreeSet::new();
+            for (i, (_, path)) in paths.iter().enumerate() {
+                if !out[i].feasible || depth >= path.len() {
+                    continue;
+                }
+                let task = path[depth];
+                let k = key(&dep[i], task);
+                if self.cache.contains_key(&k) || queued.contains(&k) {
+                    self.stats.cache_hits += 1;
+                    wave.push((i, Some(k)));
+                } else if intercept(&dep[i], &self.targets[task], self.max_speed).is_none() {
+                    self.stats.pruned += 1;
+                    wave.push((i, None));
+                } else {
+                    self.stats.solves += 1;
+                    queued.insert(k);
+                    jobs.push((k, dep[i], self.targets[task]));
+                    wave.push((i, Some(k)));
+                }
+            }
+            if wave.is_empty() {
+                break;
+            }
+            let plans = solve_all(&self.planner, &jobs, threads);
+            for ((k, _, _), plan) in jobs.iter().zip(plans) {
+                self.cache.insert(*k, Arc::new(plan));
+            }
+            for (i, k) in wave {
+                let task = paths[i].1[depth];
+                let leg =
+                    k.and_then(|k| leg_of(&self.cache[&k], &dep[i], task, self.durations[task]));
+                match leg {
+                    Some(l) => {
+                        dep[i] = l.next;
+                        out[i].legs.push(l);
+                    }
+                    None => out[i].feasible = false,
+                }
+            }
+        }
+        out
     }
 
     fn leg_plans(&mut self, path: &[usize]) -> Option<Vec<Arc<Plan>>> {

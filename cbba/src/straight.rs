@@ -8,6 +8,7 @@
 
 use stgcs::{Departure, Target};
 
+use crate::bound::chain_bound;
 use crate::scorer::{agent_of, Leg, Scorer, ScorerStats};
 use crate::{CbbaError, Result};
 
@@ -152,6 +153,20 @@ impl Scorer for StraightLineScorer {
 
     fn stats(&self) -> ScorerStats {
         self.stats
+    }
+
+    /// Each leg is at least as long as the free-space distance bound, and
+    /// its cost is (w_time / v_max + w_distance) × its length.
+    fn cost_lower_bound(&self, from: &Departure, path: &[usize]) -> Option<f64> {
+        let b = chain_bound(
+            from,
+            path,
+            &self.targets,
+            &self.durations,
+            self.max_speed,
+            0.0,
+        )?;
+        Some((self.weights.time / self.max_speed + self.weights.distance) * b.dist)
     }
 }
 

@@ -82,6 +82,7 @@ fn agents(inst: &Instance, warping: bool) -> Vec<CbbaAgent> {
                 capacity: inst.capacity,
                 rewards: inst.tasks.iter().map(|t| t.reward).collect(),
                 bid_warping: warping,
+                bundle: Default::default(),
             })
             .unwrap()
         })
