@@ -174,7 +174,15 @@ fn along_unit(s: Street, dir: f64) -> [f64; 3] {
     }
 }
 
-/// Draws the city for `cfg` (which must have passed `validate`).
+/// Draws the city for `cfg` (which must have passed `validate`): blocks
+/// of [`BLOCK`] m in rows of ⌈√blocks⌉ with [`STREET`] m streets between and
+/// around them; each block a building (height from [`HEIGHTS`]), a park
+/// (1 in 6) or a no-fly column (1 in 12, at least one from 4 blocks); agents
+/// on streets at 8-14 m with speeds from [`SPEEDS`], radii from [`RADII`] and
+/// capacities around tasks / agents (summing to 1.2 x tasks or more); street
+/// vehicles in their lane over one pass of the street; 40 % rooftop, 25 %
+/// vehicle and the rest street tasks. Horizon: the fullest bundle of
+/// half-diagonal legs at the slowest speed, in tens of seconds (60..600).
 pub fn draw(cfg: &GenConfig) -> City {
     let grid = Grid::new(cfg.blocks);
     let top = HEIGHTS[HEIGHTS.len() - 1] + AIR_ABOVE;
@@ -252,8 +260,10 @@ pub fn draw(cfg: &GenConfig) -> City {
             radius: Some(radius),
         });
     }
-    // Top up the smallest capacities until the team can hold every task.
-    while caps.iter().sum::<i64>() < cfg.tasks as i64 {
+    // Top up the smallest capacities until the team can hold every task
+    // with 20 % to spare, so a few full or slow bundles strand no task.
+    let room = (cfg.tasks as i64 * 6 + 4) / 5;
+    while caps.iter().sum::<i64>() < room {
         let (i, _) = caps
             .iter()
             .enumerate()
@@ -385,10 +395,12 @@ pub fn draw(cfg: &GenConfig) -> City {
     for k in 0..n_vehicle {
         let s = streets[rng.gen_range(0..streets.len())];
         let dir = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
-        let speed = (rng.gen_range(8..=18) as f64) / 2.0;
+        let l = grid.length(s);
+        // On short streets (tiny cities) slow enough for a 10 s window.
+        let speed = ((rng.gen_range(8..=18) as f64) / 2.0)
+            .min(((l - 4.0) / 10.0 * 1000.0).floor() / 1000.0);
         // Above the vehicle's roof, above any inflated traffic box.
         let z = (rng.gen_range(14..=18) as f64) / 2.0;
-        let l = grid.length(s);
         let t_a = rng.gen_range(0..=(0.4 * horizon) as i32) as f64;
         let t_b = ((t_a + (l - 4.0) / speed).min(horizon) * 10.0).floor() / 10.0;
         let a0 = if dir > 0.0 { 2.0 } else { l - 2.0 };

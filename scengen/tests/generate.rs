@@ -1,0 +1,369 @@
+//! The generator's promises, on many seeds and sizes: every file loads
+//! through the scenario validation and round-trips, the city keeps its
+//! geometric promises, output is deterministic, and the planner's
+//! reachability check keeps reachable tasks and drops the others with a note.
+
+use scenario::{ObstacleKind, Scenario, StaticObstacle, Task, Topology};
+use scengen::{draw, finish, generate, BlockUse, GenConfig, TaskKind, BLOCK, RADII};
+
+fn cfg(agents: usize, tasks: usize, seed: u64, blocks: usize, moving: usize) -> GenConfig {
+    GenConfig {
+        agents,
+        tasks,
+        seed,
+        blocks,
+        moving_obstacles: moving,
+        check: false,
+        ..GenConfig::default()
+    }
+}
+
+const SIZES: [(usize, usize, usize, usize); 9] = [
+    (1, 1, 1, 0),
+    (2, 3, 2, 1),
+    (3, 7, 9, 2),
+    (5, 12, 16, 3),
+    (4, 10, 31, 6),
+    (10, 30, 30, 4),
+    (20, 60, 36, 4),
+    (7, 40, 5, 10),
+    (30, 20, 64, 12),
+];
+
+/// Whether boxes (lo, hi) and o overlap with positive volume after
+/// inflating o by r.
+fn overlaps(lo: &[f64; 3], hi: &[f64; 3], o: &StaticObstacle, r: f64) -> bool {
+    (0..3).all(|k| lo[k] < o.max[k] + r && hi[k] > o.min[k] - r)
+}
+
+fn inside_world(sc: &Scenario, p: &[f64; 3]) -> bool {
+    (0..3).all(|k| p[k] >= sc.world.min[k] - 1e-9 && p[k] <= sc.world.max[k] + 1e-9)
+}
+
+/// Everything a generated scenario promises beyond loading.
+fn check_promises(c: &GenConfig, g: &scengen::Generated) {
+    let sc = &g.scenario;
+    let f = &g.city.file;
+    let r_max = RADII.iter().cloned().fold(0.0, f64::max);
+    assert_eq!(sc.agents.len(), c.agents);
+    assert_eq!(sc.tasks.len(), c.tasks, "no-check runs drop nothing");
+    assert_eq!(sc.world.moving_obstacles.len(), c.moving_obstacles);
+    assert_eq!(sc.comms.base_port, c.base_port);
+    assert_eq!(sc.comms.topology, c.topology);
+    assert_eq!(sc.mission.seed, c.seed);
+    assert_eq!(g.city.blocks.len(), c.blocks);
+    assert_eq!(g.city.kinds.len(), c.tasks);
+
+    // Round trip: the loaded file is the model that was written.
+    assert_eq!(sc.world.obstacles, f.world.obstacles);
+    for (m, o) in sc
+        .world
+        .moving_obstacles
+        .iter()
+        .zip(&f.world.moving_obstacles)
+    {
+        assert_eq!(m, o, "moving obstacles carry an explicit end");
+    }
+    for (a, s) in sc.agents.iter().zip(&f.agents) {
+        assert_eq!(a.name, s.name);
+        assert_eq!(a.start, s.start);
+        assert_eq!(Some(a.max_speed), s.max_speed);
+        assert_eq!(Some(a.capacity as i64), s.capacity);
+        assert_eq!(Some(a.radius), s.radius);
+    }
+    for (t, s) in sc.tasks.iter().zip(&f.tasks) {
+        let mut s = s.clone();
+        s.window = Some(s.window.unwrap_or([0.0, sc.mission.horizon]));
+        assert_eq!(*t, s);
+    }
+
+    // Capacity to spare: the team can hold every task, with 20 % room.
+    let cap: usize = sc.agents.iter().map(|a| a.capacity).sum();
+    assert!(
+        5 * cap >= 6 * c.tasks,
+        "capacity {cap} for {} tasks",
+        c.tasks
+    );
+
+    // Blocks: no-fly blocks are full-height columns, buildings end below
+    // the top, parks hold nothing.
+    let buildings = sc
+        .world
+        .obstacles
+        .iter()
+        .filter(|o| o.kind == ObstacleKind::Building)
+        .count();
+    let n_b = g
+        .city
+        .blocks
+        .iter()
+        .filter(|b| matches!(b, BlockUse::Building(_)))
+        .count();
+    assert_eq!(buildings, n_b);
+    for o in &sc.world.obstacles {
+        assert!((o.max[0] - o.min[0] - BLOCK).abs() < 1e-9);
+        match o.kind {
+            ObstacleKind::NoFly => assert_eq!(o.max[2], sc.world.max[2]),
+            ObstacleKind::Building => assert!(o.max[2] + 2.0 * r_max < sc.world.max[2]),
+        }
+    }
+
+    // Street traffic: inside the world and clear of every static box
+    // (inflated by the largest radius) over its whole lifetime, and below
+    // every agent start.
+    for m in &sc.world.moving_obstacles {
+        let end = m.end.expect("resolved");
+        assert!(m.start >= 0.0 && end <= sc.mission.horizon && m.start <= end);
+        let (a0, a1) = m.box_at(m.start).unwrap();
+        let (b0, b1) = m.box_at(end).unwrap();
+        let lo = [0, 1, 2].map(|k| a0[k].min(b0[k]));
+        let hi = [0, 1, 2].map(|k| a1[k].max(b1[k]));
+        assert!(inside_world(sc, &lo) && inside_world(sc, &hi), "{}", m.name);
+        for o in &sc.world.obstacles {
+            assert!(!overlaps(&lo, &hi, o, 0.0), "{} sweeps {}", m.name, o.name);
+        }
+        for a in &sc.agents {
+            assert!(hi[2] + a.radius < a.start[2], "{} under {}", m.name, a.name);
+        }
+    }
+
+    // Tasks.
+    for (t, kind) in sc.tasks.iter().zip(&g.city.kinds) {
+        let [w0, w1] = t.window();
+        assert!(0.0 <= w0 && w0 <= w1 && w1 <= sc.mission.horizon);
+        let (p0, p1) = (t.position_at(w0), t.position_at(w1));
+        assert!(inside_world(sc, &p0) && inside_world(sc, &p1), "{}", t.name);
+        match kind {
+            TaskKind::Rooftop => {
+                assert!(!t.is_moving());
+                let roof = sc.world.obstacles.iter().any(|o| {
+                    o.kind == ObstacleKind::Building
+                        && (0..2).all(|k| o.min[k] < t.position[k] && t.position[k] < o.max[k])
+                        && t.position[2] > o.max[2] + r_max
+                });
+                assert!(roof, "{} is not above a roof", t.name);
+            }
+            TaskKind::Street => assert!(!t.is_moving()),
+            TaskKind::Vehicle => {
+                assert!(t.is_moving() && w1 - w0 >= 10.0, "{}", t.name);
+                // Above the traffic.
+                assert!(t.position[2] > scengen::TRAFFIC_MAX_HEIGHT + r_max);
+            }
+        }
+        // Clear of every static box inflated by the largest radius over
+        // the whole window (a straight segment).
+        let lo = [0, 1, 2].map(|k| p0[k].min(p1[k]));
+        let hi = [0, 1, 2].map(|k| p0[k].max(p1[k]));
+        for o in &sc.world.obstacles {
+            assert!(!overlaps(&lo, &hi, o, r_max), "{} meets {}", t.name, o.name);
+        }
+    }
+}
+
+#[test]
+fn every_size_and_seed_loads_and_keeps_its_promises() {
+    let mut files = 0;
+    for (agents, tasks, blocks, moving) in SIZES {
+        for seed in 0..12 {
+            let c = cfg(agents, tasks, seed, blocks, moving);
+            let g = generate(&c, "test").unwrap_or_else(|e| panic!("{c:?}: {e}"));
+            check_promises(&c, &g);
+            files += 1;
+        }
+    }
+    assert_eq!(files, SIZES.len() * 12);
+}
+
+#[test]
+fn topologies_and_names_are_written_as_given() {
+    for t in [
+        Topology::Full,
+        Topology::Ring,
+        Topology::Line,
+        Topology::Star,
+        Topology::Range(150.0),
+    ] {
+        let c = GenConfig {
+            topology: t.clone(),
+            name: Some("my-city.1".into()),
+            base_port: 9100,
+            ..cfg(6, 10, 3, 9, 2)
+        };
+        let g = generate(&c, "test").unwrap();
+        assert_eq!(g.scenario.comms.topology, t);
+        assert_eq!(g.scenario.mission.name, "my-city.1");
+        check_promises(&c, &g);
+    }
+}
+
+#[test]
+fn agents_differ_in_speed_capacity_and_radius() {
+    let g = generate(&cfg(10, 30, 1, 30, 4), "test").unwrap();
+    let distinct = |f: &dyn Fn(&scenario::Agent) -> f64| {
+        let mut v: Vec<f64> = g.scenario.agents.iter().map(f).collect();
+        v.sort_by(f64::total_cmp);
+        v.dedup();
+        v.len()
+    };
+    assert!(distinct(&|a| a.max_speed) >= 2);
+    assert!(distinct(&|a| a.radius) >= 2);
+    assert!(distinct(&|a| a.capacity as f64) >= 2);
+    let kinds = &g.city.kinds;
+    for k in [TaskKind::Rooftop, TaskKind::Street, TaskKind::Vehicle] {
+        assert!(kinds.contains(&k), "no {k:?} task");
+    }
+    assert!(g.city.blocks.contains(&BlockUse::Park));
+    assert!(g.city.blocks.contains(&BlockUse::NoFly));
+}
+
+#[test]
+fn same_arguments_same_bytes_other_seeds_other_cities() {
+    let c = cfg(8, 20, 42, 25, 5);
+    let a = generate(&c, "cmd").unwrap().text;
+    let b = generate(&c, "cmd").unwrap().text;
+    assert_eq!(a, b);
+    let other = generate(&cfg(8, 20, 43, 25, 5), "cmd").unwrap().text;
+    assert_ne!(a, other);
+}
+
+#[test]
+fn more_tasks_keep_the_same_city_agents_and_traffic() {
+    let a = draw(&cfg(5, 10, 7, 16, 3));
+    let b = draw(&cfg(5, 11, 7, 16, 3));
+    assert_eq!(a.file.world, b.file.world);
+    let starts = |c: &scengen::City| c.file.agents.iter().map(|a| a.start).collect::<Vec<_>>();
+    assert_eq!(starts(&a), starts(&b));
+}
+
+#[test]
+fn bad_settings_are_rejected_naming_the_flag() {
+    let cases: [(GenConfig, &str); 7] = [
+        (cfg(0, 5, 0, 9, 0), "--agents 0"),
+        (cfg(2, 0, 0, 9, 0), "--tasks 0"),
+        (cfg(2, 5, 0, 0, 0), "--blocks 0"),
+        (cfg(2, 5, 0, 401, 0), "--blocks 401"),
+        (cfg(2, 5, 0, 9, 201), "--moving-obstacles 201"),
+        (
+            GenConfig {
+                base_port: 65530,
+                ..cfg(10, 5, 0, 9, 0)
+            },
+            "--base-port 65530",
+        ),
+        (
+            GenConfig {
+                name: Some("a b".into()),
+                ..cfg(2, 5, 0, 9, 0)
+            },
+            "--name",
+        ),
+    ];
+    for (c, needle) in cases {
+        let e = generate(&c, "t").expect_err(needle).to_string();
+        assert!(e.starts_with(needle), "{e:?} lacks {needle:?}");
+        assert!(!e.contains('\n'));
+    }
+}
+
+#[test]
+fn the_planner_reaches_every_kept_task_and_threads_do_not_matter() {
+    for seed in [1, 2, 3] {
+        let c = GenConfig {
+            check: true,
+            ..cfg(4, 10, seed, 9, 3)
+        };
+        let g = generate(&c, "t").unwrap();
+        let r = g.reach.as_ref().expect("checked");
+        assert_eq!(r.tasks.len(), 10);
+        assert!(r.solves() >= 10, "at least one solve per task");
+        for t in &r.tasks {
+            if t.reached_by.is_some() {
+                assert!(t.cost.is_finite() && t.cost > 0.0, "{t:?}");
+            }
+        }
+        assert_eq!(g.scenario.tasks.len(), 10 - r.dropped().len());
+        assert_eq!(g.notes.len(), r.dropped().len());
+        let two = generate(&GenConfig { threads: 2, ..c }, "t").unwrap();
+        assert_eq!(two.reach.unwrap().tasks, r.tasks);
+        assert_eq!(two.text, g.text);
+    }
+}
+
+#[test]
+fn unreachable_tasks_are_dropped_with_a_note_in_the_header() {
+    let c = GenConfig {
+        check: true,
+        ..cfg(3, 6, 5, 9, 2)
+    };
+    let mut city = draw(&c);
+    // A 10 m cell sealed by full-height no-fly walls in the middle of a park.
+    let park = city
+        .blocks
+        .iter()
+        .position(|b| *b == BlockUse::Park)
+        .expect("9 blocks have a park");
+    let (r, col) = (park / city.cols, park % city.cols);
+    let (x0, y0) = (
+        scengen::STREET + col as f64 * (BLOCK + scengen::STREET) + 15.0,
+        scengen::STREET + r as f64 * (BLOCK + scengen::STREET) + 15.0,
+    );
+    let top = city.file.world.max[2];
+    let wall = |name: &str, min: [f64; 3], max: [f64; 3]| StaticObstacle {
+        name: name.into(),
+        kind: ObstacleKind::NoFly,
+        min,
+        max,
+    };
+    city.file.world.obstacles.extend([
+        wall("wall-s", [x0 - 2.0, y0 - 2.0, 0.0], [x0 + 12.0, y0, top]),
+        wall(
+            "wall-n",
+            [x0 - 2.0, y0 + 10.0, 0.0],
+            [x0 + 12.0, y0 + 12.0, top],
+        ),
+        wall("wall-w", [x0 - 2.0, y0, 0.0], [x0, y0 + 10.0, top]),
+        wall("wall-e", [x0 + 10.0, y0, 0.0], [x0 + 12.0, y0 + 10.0, top]),
+    ]);
+    let sealed = Task {
+        name: "sealed".into(),
+        position: [x0 + 5.0, y0 + 5.0, 10.0],
+        velocity: [0.0; 3],
+        window: None,
+        reward: 100.0,
+        duration: 0.0,
+    };
+    // Too far for any agent to make within half a second.
+    let too_soon = Task {
+        name: "too-soon".into(),
+        position: [
+            city.file.world.max[0] - 1.0,
+            city.file.world.max[1] - 1.0,
+            60.0,
+        ],
+        window: Some([0.0, 0.5]),
+        ..sealed.clone()
+    };
+    city.file.tasks.push(sealed);
+    city.file.tasks.push(too_soon);
+    city.kinds.extend([TaskKind::Street, TaskKind::Street]);
+    let g = finish(&c, "t", city).unwrap();
+    let r = g.reach.as_ref().unwrap();
+    let dropped: Vec<&str> = r.dropped().iter().map(|t| t.task.as_str()).collect();
+    assert!(
+        dropped.contains(&"sealed") && dropped.contains(&"too-soon"),
+        "{dropped:?}"
+    );
+    // The sealed cell was tried by the planner for every agent.
+    let sealed = r.tasks.iter().find(|t| t.task == "sealed").unwrap();
+    assert_eq!(sealed.solves, 3);
+    for name in ["sealed", "too-soon"] {
+        assert!(g.scenario.task_index(name).is_none());
+        assert!(g.notes.iter().any(|n| n.contains(name)));
+        let line = format!("# Note: dropped task \"{name}\"");
+        assert!(g.text.contains(&line), "header lacks {line:?}");
+    }
+    assert_eq!(g.scenario.tasks.len(), 6 + 2 - dropped.len());
+    assert!(g
+        .text
+        .contains(&format!("{} of 8 tasks reached", 8 - dropped.len())));
+}
