@@ -207,6 +207,12 @@ pub fn finish(cfg: &GenConfig, command: &str, city: City) -> Result<Generated> {
                 d.task, d.solves
             ));
         }
+        for t in r.tasks.iter().filter(|t| t.rejected > 0) {
+            notes.push(format!(
+                "task {:?}: the verifier rejected {} solved legs to it (a planner bug; those agents were not counted)",
+                t.task, t.rejected
+            ));
+        }
         let keep: std::collections::BTreeSet<&str> = r
             .tasks
             .iter()
@@ -292,7 +298,7 @@ fn header(
     ];
     match reach {
         Some(r) => h.push(format!(
-            "Reachability: checked with the ST-GCS planner (a leg from an agent's start at t = 0, \
+            "Reachability: checked with the ST-GCS planner (a verified leg from an agent's start at t = 0, \
              cheapest agents first): {} of {} tasks reached, {} legs solved.",
             r.tasks.len() - r.dropped().len(),
             r.tasks.len(),

@@ -5,8 +5,10 @@
 //! t = 0 to the task within its window. Agents are tried in order of their
 //! obstacle-free cost to the task (cheapest first, ties by id); agents that
 //! cannot make the window even in free space are skipped without a solve;
-//! the first solved leg settles it. So a reachable task usually costs one
-//! solve, and an unreachable one is proven so by every agent's planner.
+//! the first solved leg that also passes `stgcs::verify` (the independent
+//! trajectory checker: clearance, speed, bounds, rendezvous) settles it. So
+//! a reachable task usually costs one solve, and an unreachable one is
+//! proven so by every agent's planner.
 
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -30,6 +32,9 @@ pub struct TaskReach {
     pub solves: usize,
     /// Cost of the leg that reached it (+inf when none did).
     pub cost: f64,
+    /// Solved legs the verifier rejected (a planner bug; those agents do
+    /// not count as reaching the task). Normally 0.
+    pub rejected: usize,
 }
 
 /// The verdicts on every task, with what they cost to get.
@@ -130,23 +135,31 @@ fn task_reach(sc: &Scenario, planners: &[Planner], i: usize) -> TaskReach {
         .filter_map(|(a, p)| p.free_space_cost(&departure(a), &target).map(|c| (c, a)))
         .collect();
     order.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
-    let mut solves = 0;
+    let (mut solves, mut rejected) = (0, 0);
     for (_, a) in order {
         solves += 1;
         let plan = planners[a].plan(&departure(a), &target);
-        if plan.status == PlanStatus::Solved {
-            return TaskReach {
-                task: task.name.clone(),
-                reached_by: Some(a),
-                solves,
-                cost: plan.cost,
-            };
+        if plan.status != PlanStatus::Solved {
+            continue;
         }
+        let visit = [(target, plan.arrival_time)];
+        if !stgcs::verify::verify_trajectory(sc, a, &plan.control_points, &visit).ok() {
+            rejected += 1;
+            continue;
+        }
+        return TaskReach {
+            task: task.name.clone(),
+            reached_by: Some(a),
+            solves,
+            cost: plan.cost,
+            rejected,
+        };
     }
     TaskReach {
         task: task.name.clone(),
         reached_by: None,
         solves,
         cost: f64::INFINITY,
+        rejected,
     }
 }

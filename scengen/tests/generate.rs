@@ -282,6 +282,8 @@ fn the_planner_reaches_every_kept_task_and_threads_do_not_matter() {
             }
         }
         assert_eq!(g.scenario.tasks.len(), 10 - r.dropped().len());
+        // Every solved leg passed the independent verifier.
+        assert!(r.tasks.iter().all(|t| t.rejected == 0), "{:?}", r.tasks);
         assert_eq!(g.notes.len(), r.dropped().len());
         let two = generate(&GenConfig { threads: 2, ..c }, "t").unwrap();
         assert_eq!(two.reach.unwrap().tasks, r.tasks);
