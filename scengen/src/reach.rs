@@ -35,6 +35,8 @@ pub struct TaskReach {
     /// Solved legs the verifier rejected (a planner bug; those agents do
     /// not count as reaching the task). Normally 0.
     pub rejected: usize,
+    /// Wall time of this task's solves and checks (ms; not deterministic).
+    pub ms: f64,
 }
 
 /// The verdicts on every task, with what they cost to get.
@@ -54,6 +56,16 @@ impl Reachability {
     /// Legs solved in all.
     pub fn solves(&self) -> usize {
         self.tasks.iter().map(|t| t.solves).sum()
+    }
+
+    /// (median, max) wall time per task (ms).
+    pub fn task_ms(&self) -> (f64, f64) {
+        let mut v: Vec<f64> = self.tasks.iter().map(|t| t.ms).collect();
+        if v.is_empty() {
+            return (0.0, 0.0);
+        }
+        v.sort_by(f64::total_cmp);
+        (v[v.len() / 2], v[v.len() - 1])
     }
 
     /// Tasks no agent reaches.
@@ -123,6 +135,8 @@ pub fn check(sc: &Scenario, threads: usize) -> Result<Reachability> {
 }
 
 fn task_reach(sc: &Scenario, planners: &[Planner], i: usize) -> TaskReach {
+    let t0 = Instant::now();
+    let ms = || t0.elapsed().as_secs_f64() * 1e3;
     let task = &sc.tasks[i];
     let target = Target::from_task(task);
     let departure = |a: usize| Departure {
@@ -153,6 +167,7 @@ fn task_reach(sc: &Scenario, planners: &[Planner], i: usize) -> TaskReach {
             solves,
             cost: plan.cost,
             rejected,
+            ms: ms(),
         };
     }
     TaskReach {
@@ -161,5 +176,6 @@ fn task_reach(sc: &Scenario, planners: &[Planner], i: usize) -> TaskReach {
         solves,
         cost: f64::INFINITY,
         rejected,
+        ms: ms(),
     }
 }

@@ -286,7 +286,20 @@ fn the_planner_reaches_every_kept_task_and_threads_do_not_matter() {
         assert!(r.tasks.iter().all(|t| t.rejected == 0), "{:?}", r.tasks);
         assert_eq!(g.notes.len(), r.dropped().len());
         let two = generate(&GenConfig { threads: 2, ..c }, "t").unwrap();
-        assert_eq!(two.reach.unwrap().tasks, r.tasks);
+        let verdicts = |r: &scengen::Reachability| {
+            let v = r.tasks.iter();
+            v.map(|t| {
+                (
+                    t.task.clone(),
+                    t.reached_by,
+                    t.solves,
+                    t.cost.to_bits(),
+                    t.rejected,
+                )
+            })
+            .collect::<Vec<_>>()
+        };
+        assert_eq!(verdicts(two.reach.as_ref().unwrap()), verdicts(r));
         assert_eq!(two.text, g.text);
     }
 }

@@ -106,14 +106,18 @@ fn main() -> ExitCode {
         sc.mission.horizon
     );
     if let Some(r) = &g.reach {
+        let (med, max) = r.task_ms();
         summary += &format!(
-            "; reachability: {} of {} tasks reached, {} legs solved, {} graphs built in {:.2} s, solves {:.2} s",
+            "; reachability: {} of {} tasks reached, {} legs solved, {} graphs built in {:.2} s, \
+             solves {:.2} s (per task median {:.0} ms, max {:.0} ms)",
             r.tasks.len() - r.dropped().len(),
             r.tasks.len(),
             r.solves(),
             r.graphs,
             r.graph_ms / 1e3,
-            r.solve_ms / 1e3
+            r.solve_ms / 1e3,
+            med,
+            max
         );
     } else {
         summary += "; reachability NOT checked (--no-check)";
