@@ -106,6 +106,18 @@ fn main() -> ExitCode {
         sc.mission.horizon
     );
     if let Some(r) = &g.reach {
+        // The slowest checks, for planner work (a leg's solve cannot be cut short).
+        let mut slow: Vec<_> = r.tasks.iter().filter(|t| t.ms >= 1000.0).collect();
+        slow.sort_by(|a, b| b.ms.total_cmp(&a.ms));
+        for t in slow.iter().take(5) {
+            let by = t.reached_by.map_or("none".to_string(), |a| a.to_string());
+            eprintln!(
+                "cbba-scenario: slow check: task {:?}: {:.1} s, {} legs, reached by agent {by}",
+                t.task,
+                t.ms / 1e3,
+                t.solves
+            );
+        }
         let (med, max) = r.task_ms();
         summary += &format!(
             "; reachability: {} of {} tasks reached, {} legs solved, {} graphs built in {:.2} s, \
