@@ -23,6 +23,20 @@
 //! task is appended to the bundle and inserted in the path; repeat to
 //! capacity or until nothing is winnable.
 //!
+//! **Exact bid pruning** ([`BundleSettings::pruning`], default on): every
+//! candidate (task j, index k) first gets an optimistic score u ≥ c from
+//! [`Scorer::cost_lower_bound`]: R_j + (cost of the held legs from k on,
+//! which are re-planned) − (a free-space lower bound on the new legs: each
+//! leg no shorter than the straight line at full speed between where the
+//! previous task can be met and where the next can, and for ST-GCS the
+//! times telescoping to the earliest possible last arrival). Candidates are
+//! solved best u first, in rounds of [`BundleSettings::batch`]; the search
+//! stops once the next u is below the best exact winnable score (or equal
+//! and later in (task, index) order). As the warped bid never decreases
+//! with c, this picks the same task, index and bid as solving everything.
+//! A round's legs are planned on up to [`BundleSettings::threads`] threads
+//! ([`Scorer::evaluate_many`]); counters and cache do not depend on it.
+//!
 //! **Consensus**: the 17-row decision table (update / reset / leave) of Choi
 //! et al. 2009, Table 1, per task, then release: a task of the bundle
 //! outbid at position n drops with every later task, and the later ones it

@@ -412,8 +412,8 @@ fn stgcs_first_bundle(
     (a, sc)
 }
 
-/// Real ST-GCS solves on small random worlds: the pruned search with 1 and
-/// 2 threads builds the reference bundles and bids; counters, leg solves
+/// Real ST-GCS solves on small random worlds: the pruned search with 1, 2
+/// and 4 threads (and batches of 2 and 4) builds the reference bundles and bids; counters, leg solves
 /// and cache hits do not depend on the thread count; the bound is
 /// admissible on every candidate of the final paths.
 #[test]
@@ -428,11 +428,19 @@ fn stgcs_first_bundles_match_the_full_search() {
             let (reference, mut sc) = stgcs_first_bundle(&s, &g, id, settings(false, 1, 1));
             let want = outcome(&reference);
             let (one, sc1) = stgcs_first_bundle(&s, &g, id, settings(true, 1, 2));
-            let (two, sc2) = stgcs_first_bundle(&s, &g, id, settings(true, 2, 2));
             assert_eq!(outcome(&one), want, "case {case} agent {id}");
-            assert_eq!(outcome(&two), want, "case {case} agent {id}, 2 threads");
-            assert_eq!(one.bundle_stats(), two.bundle_stats());
-            assert_eq!(sc1.stats(), sc2.stats(), "leg counters, 1 vs 2 threads");
+            for threads in [2, 4] {
+                let (more, sc2) = stgcs_first_bundle(&s, &g, id, settings(true, threads, 2));
+                assert_eq!(
+                    outcome(&more),
+                    want,
+                    "case {case} agent {id}, {threads} threads"
+                );
+                assert_eq!(one.bundle_stats(), more.bundle_stats());
+                assert_eq!(sc1.stats(), sc2.stats(), "leg counters, {threads} threads");
+            }
+            let (wide, _) = stgcs_first_bundle(&s, &g, id, settings(true, 2, 4));
+            assert_eq!(outcome(&wide), want, "case {case} agent {id}, batch 4");
             assert!(sc1.stats().solves <= sc.stats().solves);
             let c = one.bundle_stats();
             total.solved += c.solved;
