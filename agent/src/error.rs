@@ -21,6 +21,12 @@ pub enum AgentError {
     /// Zenoh could not open the session or declare an entity.
     #[error("zenoh: {0}")]
     Zenoh(String),
+    /// The planner thread failed.
+    #[error("planner: {0}")]
+    Planner(String),
+    /// Writing the result file failed.
+    #[error(transparent)]
+    Results(#[from] cbba_results::ResultsError),
     /// Writing the output folder failed.
     #[error("{}: {source}", path.display())]
     Io {

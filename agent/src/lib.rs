@@ -1,4 +1,4 @@
-//! The agent process of cbba-stgcs (DESIGN.md §6): one OS process per agent,
+//! The agent process of cbba-stgcs (docs/DESIGN.md §6): one OS process per agent,
 //! local CBBA bidding with ST-GCS (or straight-line) bids, y/z/s exchanged
 //! over zenoh pub/sub through the [`netem`] fault layer, no coordinator.
 //!
@@ -9,10 +9,13 @@
 //! consensus table, rebuild, re-publish on change and on a heartbeat. It is
 //! converged when its state has been quiet for `quiet_ms` and every
 //! neighbour's latest digest of (y, z) equals its own, and done when gossip
-//! shows every live agent converged on that digest (see [`run`] for
-//! membership: dead, finished, unreachable peers). The committed
-//! trajectory then comes from the scorer's cache, so the arrival times it
-//! was bid with are the ones committed.
+//! shows every live agent converged on that digest. The decisions
+//! (membership: dead, finished, restarted, unreachable peers; convergence,
+//! done, linger, when to publish and to rebuild) are the pure [`Node`];
+//! [`run`] is the driver that gives it messages, liveliness and time, and
+//! runs bundle builds on a planner thread so the loop never goes deaf.
+//! The committed trajectory comes from the scorer's cache, so the arrival
+//! times it was bid with are the ones committed.
 //!
 //! Wire: key expressions `cbba/<mission>/state/<id>`, `.../plan/<id>`,
 //! liveliness `.../alive/<id>`; state messages are bincode 2 of
@@ -32,14 +35,18 @@
 
 mod config;
 mod error;
-mod result;
+mod node;
+mod planner;
 mod runtime;
 mod transport;
 mod wire;
 
+pub use cbba_results::{
+    read_result, result_path, write_result, AgentResult, AgentStatus, Counters, LegResult, TaskView,
+};
 pub use config::{AgentConfig, Args};
 pub use error::{AgentError, Result};
-pub use result::*;
-pub use runtime::{run, write_result};
+pub use node::{Action, Event, Node, NodeConfig, NodeCounters};
+pub use runtime::run;
 pub use transport::{zenoh_config, Inbound, Transport};
 pub use wire::{Gossip, Keys, Reject, StateMessage, MAX_MESSAGE_BYTES, WIRE_VERSION};

@@ -11,6 +11,9 @@ use zenoh::qos::CongestionControl;
 use zenoh::sample::SampleKind;
 use zenoh::Session;
 
+/// Longest wait for each step of [`Transport::close`].
+pub const CLOSE_LIMIT: std::time::Duration = std::time::Duration::from_millis(25);
+
 /// What the transport hands to the loop.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Inbound {
@@ -159,15 +162,22 @@ impl Transport {
             .map_err(|e| zerr("publish plan", e))
     }
 
-    /// Withdraws the liveliness token, then closes the session.
+    /// Withdraws the liveliness token, then closes the session, each
+    /// bounded by [`CLOSE_LIMIT`] (the process exits right after; a peer
+    /// notices a link that went without a goodbye anyway).
     pub async fn close(mut self) {
+        use std::future::IntoFuture;
         if let Some(token) = self.token.take() {
-            if let Err(e) = token.undeclare().await {
-                tracing::warn!("undeclare liveliness token: {e}");
+            match tokio::time::timeout(CLOSE_LIMIT, token.undeclare().into_future()).await {
+                Ok(Err(e)) => tracing::warn!("undeclare liveliness token: {e}"),
+                Err(_) => tracing::warn!("undeclare liveliness token: timed out"),
+                Ok(Ok(())) => {}
             }
         }
-        if let Err(e) = self.session.close().await {
-            tracing::warn!("close zenoh session: {e}");
+        match tokio::time::timeout(CLOSE_LIMIT, self.session.close().into_future()).await {
+            Ok(Err(e)) => tracing::warn!("close zenoh session: {e}"),
+            Err(_) => tracing::debug!("close zenoh session: timed out"),
+            Ok(Ok(())) => {}
         }
     }
 }

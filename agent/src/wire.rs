@@ -11,7 +11,7 @@ use cbba::CbbaMessage;
 use serde::{Deserialize, Serialize};
 
 /// Wire format version; bumped on any change of [`StateMessage`].
-pub const WIRE_VERSION: u16 = 1;
+pub const WIRE_VERSION: u16 = 2;
 
 /// Largest accepted message (bytes). A 100-agent, 1000-task state is ~30 kB.
 pub const MAX_MESSAGE_BYTES: usize = 1 << 20;
@@ -56,6 +56,10 @@ pub struct StateMessage {
     /// The sender's view of every agent's report, indexed by agent id; the
     /// sender's own entry is its report in this message.
     pub gossip: Vec<Gossip>,
+    /// The sender is building its bundle (or about to): its (y, z) may
+    /// still change, so nobody counts it as converged. Agents publish from
+    /// their first moment with this set, so a slow planner is still heard.
+    pub bidding: bool,
 }
 
 /// Why a received message was dropped.

@@ -38,6 +38,7 @@ fn good() -> StateMessage {
         cbba,
         digest,
         gossip,
+        bidding: false,
     }
 }
 

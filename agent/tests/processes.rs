@@ -2,7 +2,6 @@
 //! test does not depend on the ST-GCS planner's speed).
 
 use agent::{AgentResult, AgentStatus, Gossip, Keys, StateMessage, WIRE_VERSION};
-use std::net::TcpListener;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -64,11 +63,9 @@ fn bin() -> &'static str {
     env!("CARGO_BIN_EXE_cbba-agent")
 }
 
+/// A listen port from the one finder of the workspace (below the ephemeral range).
 fn free_port() -> u16 {
-    TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .expect("a free port")
+    cbba_results::free_ports(1).expect("a free port")[0]
 }
 
 fn temp_dir(name: &str) -> PathBuf {
@@ -139,8 +136,7 @@ fn wait(mut child: Child, limit: Duration) -> Output {
 }
 
 fn read_result(out: &Path, id: usize) -> AgentResult {
-    let text = std::fs::read_to_string(out.join(format!("agent-{id}.json"))).expect("result file");
-    serde_json::from_str(&text).expect("result parses")
+    agent::read_result(&agent::result_path(out, id)).expect("result file")
 }
 
 /// Listens on `port` and publishes hostile samples on the agents' state
@@ -196,6 +192,7 @@ fn inject(
                 cbba,
                 digest,
                 gossip,
+                bidding: false,
             }
             .encode()
         };
@@ -286,6 +283,18 @@ fn two_processes_agree_and_count_hostile_messages() {
         // Garbage, impostor, foreign mission, bad keys: counted, not fatal.
         assert!(x.counters.messages_rejected > 0, "{:?}", x.counters);
         assert!(dir.join("out").join(format!("agent-{}.log", x.id)).exists());
+        // heartbeat_ms = 50: the loop kept publishing.
+        assert!(
+            x.max_publish_gap_ms > 0.0 && x.max_publish_gap_ms <= 100.0,
+            "agent {}: publication gap {} ms",
+            x.id,
+            x.max_publish_gap_ms
+        );
+        let first = x.first_bundle_s.expect("a first bundle time");
+        let agreed = x.agreed_after_s.expect("an agreement time");
+        assert!(first <= x.converged_after_s && x.converged_after_s <= agreed);
+        assert!(agreed <= x.wall_time_s);
+        assert!(x.counters.builds >= 1);
     }
 }
 

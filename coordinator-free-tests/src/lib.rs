@@ -7,12 +7,15 @@
 //! agent processes, each `cbba-agent --config F --id i --listen
 //! tcp/127.0.0.1:pᵢ --connect tcp/127.0.0.1:pⱼ (j ≠ i) --out D`, on ports pᵢ
 //! that were free when the test started, writing `D/agent-i.json`
-//! ([`agent::AgentResult`]). The distributed outcome is then checked against
-//! the invariants of DESIGN.md §9: agreement (equal digests and equal task
-//! views z among the agents expected to agree), conflict-free (each task in at
-//! most one path, and in its winner's path), capacities, every task assigned,
-//! the verifier ([`stgcs::verify::verify_trajectory`]) and bid arrival =
-//! committed arrival.
+//! ([`agent::AgentResult`]). The distributed outcome is then judged from
+//! those files alone by the mission report's invariant checker
+//! ([`report::check`], docs/DESIGN.md §9): agreement (equal digests and
+//! equal task views z among the agents expected to agree), conflict-free
+//! (each task in at most one path, and in its winner's path), capacities,
+//! completeness, the verifier and bid arrival = committed arrival. Every
+//! result read through [`Mission::results`] must also show a live loop:
+//! at most 2 × `heartbeat_ms` between two of the agent's publications.
+//! Facts during a run come from the wire ([`Observer`]), never from logs.
 //!
 //! # Getting the binary
 //!
@@ -60,14 +63,15 @@
 //! timers (heartbeats, quiet periods, split detection).
 
 mod check;
+mod observer;
 mod rogue;
 
 pub use check::*;
+pub use observer::{Observer, ObserverError};
 pub use rogue::{RogueError, RoguePublisher};
 
 use agent::AgentResult;
 use scenario::Scenario;
-use std::net::TcpListener;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::{Condvar, Mutex, OnceLock};
@@ -91,7 +95,7 @@ pub enum HarnessError {
     #[error("agent {id} was still running {secs:.1} s after it started (killed)")]
     Hang { id: usize, secs: f64 },
     #[error("no free port: {0}")]
-    Port(std::io::Error),
+    Port(String),
 }
 
 /// `Result` with [`HarnessError`].
@@ -213,59 +217,10 @@ fn cargo_artifact(args: &[&str]) -> std::result::Result<Option<PathBuf>, String>
     Ok(found.filter(|p| p.is_file()))
 }
 
-/// `n` distinct TCP ports on 127.0.0.1 that were free a moment ago, never
-/// handed out twice in this process.
-///
-/// They are taken *below* the kernel's ephemeral range
-/// (`/proc/sys/net/ipv4/ip_local_port_range`), not by binding port 0: an
-/// agent's outgoing connection attempts (zenoh retries to peers that are not
-/// listening yet) take ephemeral source ports, and one of them could grab
-/// a listen port handed out a moment earlier. Outside that range only
-/// explicit binds compete, and each candidate is probed by binding it.
+/// `n` listen ports below the ephemeral range: the workspace's one
+/// finder, [`cbba_results::free_ports`].
 pub fn free_ports(n: usize) -> Result<Vec<u16>> {
-    static CURSOR: Mutex<Option<u32>> = Mutex::new(None);
-    let (lo, hi) = listen_port_range();
-    let span = hi - lo;
-    let mut cursor = CURSOR.lock().unwrap_or_else(|e| e.into_inner());
-    // Different test processes start at different places.
-    let mut next = cursor.unwrap_or((std::process::id() * 7919) % span);
-    let mut ports = Vec::with_capacity(n);
-    let mut held = Vec::new();
-    for _ in 0..span {
-        if ports.len() == n {
-            break;
-        }
-        let p = (lo + next % span) as u16;
-        next = (next + 1) % span;
-        if let Ok(l) = TcpListener::bind(("127.0.0.1", p)) {
-            held.push(l);
-            ports.push(p);
-        }
-    }
-    *cursor = Some(next);
-    if ports.len() < n {
-        return Err(HarnessError::Port(std::io::Error::new(
-            std::io::ErrorKind::AddrInUse,
-            format!("fewer than {n} free ports in {lo}..{hi}"),
-        )));
-    }
-    Ok(ports)
-}
-
-/// Ports for listeners: from 20000 up to the start of the ephemeral range
-/// (or 20000..30000 when it cannot be read or leaves too little room).
-fn listen_port_range() -> (u32, u32) {
-    let eph_lo = std::fs::read_to_string("/proc/sys/net/ipv4/ip_local_port_range")
-        .ok()
-        .and_then(|s| {
-            s.split_whitespace()
-                .next()
-                .and_then(|v| v.parse::<u32>().ok())
-        });
-    match eph_lo {
-        Some(e) if e >= 21000 => (20000, e),
-        _ => (20000, 30000),
-    }
+    cbba_results::free_ports(n).map_err(|e| HarnessError::Port(e.to_string()))
 }
 
 /// A fresh, empty folder for one test, under `<target>/tmp/cfst/` (kept
@@ -387,7 +342,7 @@ impl AgentProcess {
                     secs: self.spawned.elapsed().as_secs_f64(),
                 });
             }
-            std::thread::sleep(Duration::from_millis(50));
+            std::thread::sleep(Duration::from_millis(5));
         }
     }
 
@@ -616,27 +571,42 @@ impl Mission {
         self.wait(&ids, limit)
     }
 
-    /// Waits until agent `id`'s log file mentions `needle` (or `limit`).
-    pub fn wait_for_log(&self, id: usize, needle: &str, limit: Duration) -> bool {
-        let log = self.out.join(format!("agent-{id}.log"));
-        let deadline = Instant::now() + limit;
-        while Instant::now() < deadline {
-            if std::fs::read_to_string(&log).is_ok_and(|s| s.contains(needle)) {
-                return true;
-            }
-            std::thread::sleep(Duration::from_millis(50));
-        }
-        false
-    }
-
     /// The result file of agent `id`.
     pub fn result(&self, id: usize) -> Result<AgentResult> {
         read_result(&self.out.join(format!("agent-{id}.json")))
     }
 
-    /// The result files of `ids`.
+    /// The result files of `ids`; asserts that each agent's loop stayed
+    /// live ([`assert_heartbeats`]).
     pub fn results(&self, ids: &[usize]) -> Result<Vec<AgentResult>> {
-        ids.iter().map(|&i| self.result(i)).collect()
+        let r: Vec<AgentResult> = ids.iter().map(|&i| self.result(i)).collect::<Result<_>>()?;
+        assert_heartbeats(&self.scenario, &r);
+        Ok(r)
+    }
+
+    /// An [`Observer`] connected to every agent's endpoint.
+    pub fn observer(&self) -> std::result::Result<Observer, ObserverError> {
+        let eps: Vec<String> = (0..self.n()).map(|i| self.endpoint(i)).collect();
+        Observer::connect(&self.scenario, &eps)
+    }
+
+    /// Sends SIGTERM to agent `id` (a graceful stop).
+    pub fn terminate(&mut self, id: usize) -> Result<()> {
+        let Some(pid) = self.pid(id) else {
+            return Ok(());
+        };
+        let status = Command::new("kill")
+            .arg("-TERM")
+            .arg(pid.to_string())
+            .status()
+            .map_err(io(Path::new("kill")))?;
+        if !status.success() {
+            return Err(HarnessError::Io {
+                path: PathBuf::from(format!("kill -TERM {pid}")),
+                source: std::io::Error::other(format!("{status}")),
+            });
+        }
+        Ok(())
     }
 
     /// Seconds since [`Mission::start`].
@@ -675,8 +645,7 @@ impl Mission {
 
 /// Reads and parses one `agent-<id>.json`.
 pub fn read_result(path: &Path) -> Result<AgentResult> {
-    let text = std::fs::read_to_string(path).map_err(io(path))?;
-    serde_json::from_str(&text).map_err(|e| HarnessError::Result {
+    cbba_results::read_result(path).map_err(|e| HarnessError::Result {
         path: path.to_path_buf(),
         message: e.to_string(),
     })

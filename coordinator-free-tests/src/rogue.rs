@@ -25,6 +25,27 @@ pub struct RoguePublisher {
 
 const LIMIT: Duration = Duration::from_secs(10);
 
+/// A zenoh peer that only connects (to `endpoints`): multicast scouting
+/// off, no listener, fast retries. Shared by the rogue and the observer.
+pub(crate) fn client_config(endpoints: &[String]) -> Result<zenoh::Config, String> {
+    let mut c = zenoh::Config::default();
+    let eps = serde_json::to_string(endpoints).unwrap_or_else(|_| "[]".into());
+    for (k, v) in [
+        ("mode", "\"peer\"".to_string()),
+        ("scouting/multicast/enabled", "false".to_string()),
+        ("listen/endpoints", "[]".to_string()),
+        ("connect/endpoints", eps),
+        (
+            "connect/retry",
+            "{period_init_ms: 100, period_max_ms: 500, period_increase_factor: 2}".to_string(),
+        ),
+    ] {
+        c.insert_json5(k, &v)
+            .map_err(|e| format!("{k} = {v}: {e}"))?;
+    }
+    Ok(c)
+}
+
 impl RoguePublisher {
     /// Opens a peer session (multicast scouting off, no listener) that
     /// connects to `endpoints`.
@@ -34,21 +55,7 @@ impl RoguePublisher {
             .enable_all()
             .build()
             .map_err(RogueError::Runtime)?;
-        let mut c = zenoh::Config::default();
-        let eps = serde_json::to_string(endpoints).unwrap_or_else(|_| "[]".into());
-        for (k, v) in [
-            ("mode", "\"peer\"".to_string()),
-            ("scouting/multicast/enabled", "false".to_string()),
-            ("listen/endpoints", "[]".to_string()),
-            ("connect/endpoints", eps),
-            (
-                "connect/retry",
-                "{period_init_ms: 100, period_max_ms: 500, period_increase_factor: 2}".to_string(),
-            ),
-        ] {
-            c.insert_json5(k, &v)
-                .map_err(|e| RogueError::Zenoh(format!("{k} = {v}: {e}")))?;
-        }
+        let c = client_config(endpoints).map_err(RogueError::Zenoh)?;
         let session = rt.block_on(async {
             tokio::time::timeout(LIMIT, zenoh::open(c))
                 .await

@@ -13,5 +13,6 @@ mod missions {
     pub mod paper;
     pub mod partition;
     pub mod rogue;
+    pub mod slow;
     pub mod topology;
 }

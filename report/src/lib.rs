@@ -1,7 +1,7 @@
-//! # cbba-report: the mission report of cbba-stgcs (DESIGN.md §8)
+//! # cbba-report: the mission report of cbba-stgcs (docs/DESIGN.md §8)
 //!
 //! After a run, every agent process has written `<out>/agent-<id>.json`
-//! ([`agent::AgentResult`]). This crate merges them into one [`Summary`]
+//! ([`cbba_results::AgentResult`]; this crate builds without zenoh). This crate merges them into one [`Summary`]
 //! (`<out>/summary.json`), judges the run, prints a table and draws
 //! pictures.
 //!
@@ -27,7 +27,10 @@
 //! The minimum inter-agent distance minₜ minᵢ<ₖ ‖sᵢ(t) − sₖ(t)‖ is sampled
 //! every [`SEPARATION_STEP_S`] and reported, not judged: CBBA+ST-GCS does
 //! not deconflict agents from each other. Mission duration is the latest task
-//! arrival; convergence time the latest `converged_after_s` of a survivor.
+//! arrival; convergence time the latest `converged_after_s` of a survivor,
+//! agreement time the latest `agreed_after_s`: facts from the result files,
+//! never from logs. Conditions 2–5 and the separation are one checker,
+//! [`check`], which the coordinator-free tests use too.
 //!
 //! ## Pictures
 //!
@@ -36,6 +39,7 @@
 //! `space-time-y.svg`. [`read_runs`], [`sweep_csv`] and [`plot_sweep`] aggregate fault-sweep runs into a CSV
 //! and a convergence-time plot.
 
+mod check;
 mod error;
 mod plot;
 mod summary;
@@ -43,12 +47,13 @@ mod sweep;
 mod table;
 mod traj;
 
+pub use check::{check, Invariants};
 pub use error::{ReportError, Result};
 pub use plot::{agent_colour, clip_rect, clip_segment, convex_hull, draw_all};
 pub use summary::{
-    agent_file_path, agreement_times, read_agent_file, summarize, summarize_dir, verify_agent,
-    AgentFile, AgentSummary, AgentVerification, Outcome, RunInfo, Summary, TaskSummary,
-    Verification, AGREED_MARKER, SEPARATION_STEP_S,
+    agent_file_path, read_agent_file, summarize, summarize_dir, verify_agent, AgentFile,
+    AgentSummary, AgentVerification, Outcome, RunInfo, Summary, TaskSummary, Verification,
+    SEPARATION_STEP_S,
 };
 pub use sweep::{
     parse_run_name, plot as plot_sweep, read_run, read_runs, render as render_sweep,

@@ -1,4 +1,4 @@
-//! `cbba-report`: the mission report (DESIGN.md §8).
+//! `cbba-report`: the mission report (docs/DESIGN.md §8).
 //!
 //! ```text
 //! cbba-report mission --config FILE --out DIR [--killed ID]... [--exit ID=CODE]...
@@ -75,8 +75,9 @@ enum Command {
         #[arg(long, value_name = "SPEC")]
         netem: Option<String>,
     },
-    /// Print N free TCP ports on 127.0.0.1, one per line (bound to port 0
-    /// together, then released: another process may still take one).
+    /// Print N free TCP ports on 127.0.0.1, one per line: below the
+    /// ephemeral range (so no outgoing connection takes one), probed by
+    /// binding all N together, then released.
     FreePorts {
         #[arg(value_name = "N")]
         n: usize,
@@ -138,7 +139,6 @@ fn run(cli: Cli) -> report::Result<ExitCode> {
                 exit_codes: exits.into_iter().collect::<BTreeMap<_, _>>(),
                 wall_time_s: wall_time,
                 netem_spec: netem,
-                agreed_after_s: Default::default(),
             };
             let summary = report::summarize_dir(&scenario, &out, &info)?;
             let path = report::write_summary(&out, &summary)?;
@@ -195,20 +195,12 @@ fn run(cli: Cli) -> report::Result<ExitCode> {
                     "free-ports {n}: ask for 1..=1000 ports"
                 )));
             }
-            // Hold all of them at once so the N are distinct.
-            let listeners = (0..n)
-                .map(|_| std::net::TcpListener::bind(("127.0.0.1", 0)))
-                .collect::<std::io::Result<Vec<_>>>()
-                .map_err(|source| ReportError::Io {
-                    path: PathBuf::from("127.0.0.1:0"),
-                    source,
-                })?;
-            for l in &listeners {
-                let port = l.local_addr().map_err(|source| ReportError::Io {
-                    path: PathBuf::from("127.0.0.1:0"),
-                    source,
-                })?;
-                println!("{}", port.port());
+            let ports = cbba_results::free_ports(n).map_err(|e| ReportError::Io {
+                path: PathBuf::from("127.0.0.1"),
+                source: std::io::Error::other(e),
+            })?;
+            for p in ports {
+                println!("{p}");
             }
             Ok(ExitCode::SUCCESS)
         }

@@ -29,8 +29,9 @@
 //! does not decide the outcome: CBBA+ST-GCS does not deconflict agents
 //! from one another, so a close approach is information, not a bug here.
 
-use crate::traj::{min_separation, Separation, Trajectory};
-use agent::{AgentResult, AgentStatus};
+use crate::check::check;
+use crate::traj::Separation;
+use cbba_results::{AgentResult, AgentStatus};
 use scenario::{NetemConfig, Scenario};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -57,9 +58,6 @@ pub struct RunInfo {
     pub wall_time_s: Option<f64>,
     /// The `--netem` spec given to every agent.
     pub netem_spec: Option<String>,
-    /// Per agent: seconds after its start at which its log last said every
-    /// agent converged on its digest ([`agreement_times`]).
-    pub agreed_after_s: BTreeMap<usize, f64>,
 }
 
 /// One agent file as found on disk.
@@ -155,8 +153,14 @@ pub struct AgentSummary {
     pub gcs_solves: u64,
     pub cache_hits: u64,
     pub converged_after_s: Option<f64>,
-    /// When it knew every agent agreed (from its log; see [`agreement_times`]).
+    /// When it knew every agent agreed (`AgentResult::agreed_after_s`).
     pub agreed_after_s: Option<f64>,
+    /// When its first bundle build finished (`AgentResult::first_bundle_s`).
+    #[serde(default)]
+    pub first_bundle_s: Option<f64>,
+    /// Largest gap between two of its publications (ms).
+    #[serde(default)]
+    pub max_publish_gap_ms: Option<f64>,
     pub wall_time_s: Option<f64>,
     pub digest: Option<String>,
     pub dead: Vec<usize>,
@@ -225,8 +229,15 @@ pub struct Summary {
     pub convergence_time_s: Option<f64>,
     /// Latest `agreed_after_s` among survivors (s): when the last of them
     /// knew the team agreed (the quiet period after the last change and the
-    /// gossip round). `None` unless every survivor's log has the marker.
+    /// gossip round). `None` unless every survivor reports one.
     pub agreement_time_s: Option<f64>,
+    /// Latest `first_bundle_s` among survivors (s): when the slowest
+    /// planner had its first bids.
+    #[serde(default)]
+    pub first_bundle_time_s: Option<f64>,
+    /// Largest `max_publish_gap_ms` among survivors (ms).
+    #[serde(default)]
+    pub max_publish_gap_ms: Option<f64>,
     pub messages_sent: u64,
     pub messages_received: u64,
     pub messages_rejected: u64,
@@ -312,51 +323,12 @@ pub fn read_agent_file(scenario: &Scenario, dir: &Path, id: usize) -> AgentFile 
     }
 }
 
-/// The log marker of `cbba-agent` when it knows every agent converged on
-/// its digest; the line ends with `after_s=<seconds since its start>`.
-pub const AGREED_MARKER: &str = "every agent converged on our digest";
-
-/// For each agent with a log `<dir>/agent-<id>.log`, the `after_s` of the
-/// last [`AGREED_MARKER`] line (the last, because a state change after
-/// agreement resumes the auction). Unreadable logs are skipped.
-pub fn agreement_times(dir: &Path, n: usize) -> BTreeMap<usize, f64> {
-    let mut out = BTreeMap::new();
-    for id in 0..n {
-        let Ok(text) = std::fs::read_to_string(dir.join(format!("agent-{id}.log"))) else {
-            continue;
-        };
-        let last = text
-            .lines()
-            .rev()
-            .filter(|l| l.contains(AGREED_MARKER))
-            .find_map(|l| {
-                let t: f64 = l
-                    .rsplit("after_s=")
-                    .next()?
-                    .split_whitespace()
-                    .next()?
-                    .parse()
-                    .ok()?;
-                t.is_finite().then_some(t)
-            });
-        if let Some(t) = last {
-            out.insert(id, t);
-        }
-    }
-    out
-}
-
-/// Reads every agent's file (and log, for [`agreement_times`]) from `dir`
-/// and summarises the run.
+/// Reads every agent's result file from `dir` and summarises the run.
 pub fn summarize_dir(scenario: &Scenario, dir: &Path, info: &RunInfo) -> crate::Result<Summary> {
     let files: Vec<AgentFile> = (0..scenario.agents.len())
         .map(|id| read_agent_file(scenario, dir, id))
         .collect();
-    let mut info = info.clone();
-    if info.agreed_after_s.is_empty() {
-        info.agreed_after_s = agreement_times(dir, scenario.agents.len());
-    }
-    summarize(scenario, &files, &info)
+    summarize(scenario, &files, info)
 }
 
 /// The merge: `files[id]` is agent `id`'s file.
@@ -452,7 +424,9 @@ pub fn summarize(
             gcs_solves: c.gcs_solves,
             cache_hits: c.cache_hits,
             converged_after_s: result.map(|r| r.converged_after_s),
-            agreed_after_s: info.agreed_after_s.get(&id).copied().filter(|_| !killed),
+            agreed_after_s: result.and_then(|r| r.agreed_after_s).filter(|_| !killed),
+            first_bundle_s: result.and_then(|r| r.first_bundle_s),
+            max_publish_gap_ms: result.map(|r| r.max_publish_gap_ms),
             wall_time_s: result.map(|r| r.wall_time_s),
             digest: result.map(|r| r.digest.clone()),
             dead: result.map(|r| r.dead.clone()).unwrap_or_default(),
@@ -465,213 +439,15 @@ pub fn summarize(
         problems.push("every agent was killed".into());
     }
 
-    // Agreement over survivors with results.
     let all_present = alive.len() == survivors.len();
-    let mut agreed = all_present && !alive.is_empty();
-    if let Some(first) = alive.first() {
-        for r in &alive[1..] {
-            if r.digest != first.digest {
-                agreed = false;
-                problems.push(format!(
-                    "disagreement: agent {} has digest {}, agent {} has {}",
-                    first.id, first.digest, r.id, r.digest
-                ));
-            } else if !same_views(first, r) {
-                agreed = false;
-                problems.push(format!(
-                    "disagreement: agents {} and {} have equal digests but different task views",
-                    first.id, r.id
-                ));
-            }
-        }
-        for r in &alive {
-            if r.tasks.len() != scenario.tasks.len()
-                || r.tasks
-                    .iter()
-                    .zip(&scenario.tasks)
-                    .any(|(v, t)| v.task != t.name)
-            {
-                agreed = false;
-                problems.push(format!(
-                    "agent {}: its task view does not list the scenario's {} tasks in order",
-                    r.id,
-                    scenario.tasks.len()
-                ));
-            }
-        }
+    let inv = check(scenario, &alive, &info.killed);
+    problems.extend(inv.problems.iter().cloned());
+    notes.extend(inv.notes.iter().cloned());
+    for (id, v) in &inv.per_agent {
+        agents[*id].verification = Some(v.clone());
     }
-
-    // The agreed view (the first survivor's; with disagreement the table
-    // still shows something, and `agreed` says not to trust it).
-    let view: Vec<(Option<usize>, Option<f64>)> = (0..scenario.tasks.len())
-        .map(|j| {
-            alive
-                .first()
-                .and_then(|r| r.tasks.get(j))
-                .map_or((None, None), |v| (v.winner, Some(v.bid)))
-        })
-        .collect();
-
-    // Conflicts.
-    let mut conflict_free = true;
-    let mut holder: BTreeMap<String, usize> = BTreeMap::new();
-    let mut arrival_of: BTreeMap<String, f64> = BTreeMap::new();
-    for r in &alive {
-        let cap = scenario.agents[r.id].capacity;
-        if r.bundle.len() > cap {
-            conflict_free = false;
-            problems.push(format!(
-                "conflict: agent {} holds {} tasks, capacity {cap}",
-                r.id,
-                r.bundle.len()
-            ));
-        }
-        let (mut b, mut p) = (r.bundle.clone(), r.path.clone());
-        b.sort();
-        p.sort();
-        if b != p {
-            conflict_free = false;
-            problems.push(format!(
-                "conflict: agent {} path {:?} is not a reordering of its bundle {:?}",
-                r.id, r.path, r.bundle
-            ));
-        }
-        for (task, &t) in r.path.iter().zip(&r.arrivals) {
-            let Some(j) = scenario.task_index(task) else {
-                conflict_free = false;
-                problems.push(format!("agent {}: path has unknown task `{task}`", r.id));
-                continue;
-            };
-            if let Some(other) = holder.insert(task.clone(), r.id) {
-                conflict_free = false;
-                problems.push(if other == r.id {
-                    format!("conflict: `{task}` twice in agent {}'s path", r.id)
-                } else {
-                    format!(
-                        "conflict: `{task}` in the paths of agents {other} and {}",
-                        r.id
-                    )
-                });
-            }
-            arrival_of.insert(task.clone(), t);
-            if view[j].0 != Some(r.id) {
-                conflict_free = false;
-                problems.push(format!(
-                    "conflict: `{task}` is in agent {}'s path but the agreed winner is {}",
-                    r.id,
-                    view[j].0.map_or("nobody".into(), |w| format!("agent {w}"))
-                ));
-            }
-        }
-    }
-    for (j, t) in scenario.tasks.iter().enumerate() {
-        if let Some(w) = view[j].0 {
-            let in_path = holder.get(&t.name) == Some(&w);
-            if survivors.contains(&w) && alive.iter().any(|r| r.id == w) && !in_path {
-                conflict_free = false;
-                problems.push(format!(
-                    "conflict: agent {w} won `{}` but it is not in its path",
-                    t.name
-                ));
-            }
-        }
-    }
-
-    // Completeness.
-    let mut complete = true;
-    let spare: usize = alive
-        .iter()
-        .map(|r| scenario.agents[r.id].capacity.saturating_sub(r.path.len()))
-        .sum();
-    let mut unassigned = Vec::new();
-    for (j, t) in scenario.tasks.iter().enumerate() {
-        match view[j].0 {
-            Some(w) if info.killed.contains(&w) => {
-                complete = false;
-                problems.push(format!(
-                    "incomplete: `{}` is still assigned to killed agent {w}",
-                    t.name
-                ));
-            }
-            Some(_) => {}
-            None => unassigned.push(t.name.clone()),
-        }
-    }
-    if !unassigned.is_empty() && !alive.is_empty() {
-        if spare > 0 {
-            complete = false;
-            problems.push(format!(
-                "incomplete: {} unassigned while survivors had {spare} free bundle slots",
-                unassigned.join(", ")
-            ));
-        } else {
-            notes.push(format!(
-                "capacity-limited: {} unassigned, every survivor's bundle is full",
-                unassigned.join(", ")
-            ));
-        }
-    }
-
-    // Verification.
-    let mut ver = Verification {
-        ok: true,
-        collision_free: true,
-        speed_ok: true,
-        in_bounds: true,
-        horizon_ok: true,
-        rendezvous_ok: true,
-        start_ok: true,
-        bids_match: true,
-        legs_consistent: true,
-        min_clearance_m: None,
-        max_speed_seen: 0.0,
-        trajectories: 0,
-    };
-    let mut trajs = Vec::new();
-    let mut radii = Vec::new();
-    for r in &alive {
-        let start = scenario.agents[r.id].start;
-        trajs.push(Trajectory::from_result(r, start));
-        radii.push(scenario.agents[r.id].radius);
-        if r.legs.is_empty() && r.path.is_empty() {
-            continue;
-        }
-        let v = verify_agent(scenario, r);
-        ver.trajectories += 1;
-        ver.collision_free &= v.collision_free;
-        ver.speed_ok &= v.speed_ok;
-        ver.in_bounds &= v.in_bounds;
-        ver.horizon_ok &= v.horizon_ok;
-        ver.rendezvous_ok &= v.rendezvous_ok;
-        ver.start_ok &= v.start_ok;
-        ver.bids_match &= v.bids_match;
-        ver.legs_consistent &= v.legs_consistent;
-        ver.max_speed_seen = ver.max_speed_seen.max(v.max_speed_seen);
-        if let Some(c) = v.min_clearance_m {
-            ver.min_clearance_m = Some(ver.min_clearance_m.map_or(c, |m: f64| m.min(c)));
-        }
-        if !v.ok {
-            ver.ok = false;
-            problems.push(format!(
-                "verification failed for agent {}: {}",
-                r.id,
-                v.violations
-                    .first()
-                    .cloned()
-                    .unwrap_or_else(|| "see summary.json".into())
-            ));
-        }
-        agents[r.id].verification = Some(v);
-    }
-    let separation = min_separation(&trajs, &radii, SEPARATION_STEP_S);
-    if let Some(s) = &separation {
-        if !s.ok {
-            notes.push(format!(
-                "agents {} and {} come within {:.2} m at t = {:.2} s (radii sum {:.2} m): not deconflicted",
-                s.agents[0], s.agents[1], s.min_distance_m, s.time_s, s.required_m
-            ));
-        }
-    }
+    let agreed = inv.agreed && all_present;
+    let (view, arrival_of) = (&inv.view, &inv.arrival_of);
 
     let tasks: Vec<TaskSummary> = scenario
         .tasks
@@ -691,7 +467,7 @@ pub fn summarize(
             }
         })
         .collect();
-    let completed = holder.len();
+    let completed = inv.completed;
     let mission_duration = arrival_of.values().copied().fold(0.0, f64::max);
     let sum = |f: fn(&AgentSummary) -> u64| agents.iter().map(f).sum::<u64>();
     let wall_time_s = info
@@ -707,15 +483,20 @@ pub fn summarize(
                 .fold(0.0, f64::max),
         )
     };
-    let agreement_time_s = if alive.is_empty() {
-        None
-    } else {
+    // The latest of each survivor's own figure; unknown if one lacks it.
+    let latest = |f: fn(&AgentResult) -> Option<f64>| {
+        if alive.is_empty() {
+            return None;
+        }
         alive
             .iter()
-            .map(|r| info.agreed_after_s.get(&r.id).copied())
+            .map(|r| f(r))
             .collect::<Option<Vec<f64>>>()
             .map(|v| v.into_iter().fold(0.0, f64::max))
     };
+    let agreement_time_s = latest(|r| r.agreed_after_s);
+    let first_bundle_time_s = latest(|r| r.first_bundle_s);
+    let max_publish_gap_ms = latest(|r| Some(r.max_publish_gap_ms));
     Ok(Summary {
         mission: scenario.mission.name.clone(),
         mission_hash: format!("{:016x}", scenario.mission_hash()),
@@ -736,24 +517,19 @@ pub fn summarize(
         total_tasks: scenario.tasks.len(),
         mission_duration,
         agreed,
-        conflict_free,
-        complete,
+        conflict_free: inv.conflict_free,
+        complete: inv.complete,
         ok: problems.is_empty(),
-        verification: ver,
-        separation,
+        verification: inv.verification.clone(),
+        separation: inv.separation.clone(),
         convergence_time_s,
         agreement_time_s,
+        first_bundle_time_s,
+        max_publish_gap_ms,
         wall_time_s,
         problems,
         notes,
     })
-}
-
-fn same_views(a: &AgentResult, b: &AgentResult) -> bool {
-    a.tasks.len() == b.tasks.len()
-        && a.tasks.iter().zip(&b.tasks).all(|(x, y)| {
-            x.task == y.task && x.winner == y.winner && x.bid.to_bits() == y.bid.to_bits()
-        })
 }
 
 /// Verifies one survivor's committed trajectory.

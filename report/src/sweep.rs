@@ -28,7 +28,7 @@ pub struct SweepRow {
     pub ok: bool,
     /// Latest `converged_after_s` (s).
     pub convergence_time_s: Option<f64>,
-    /// Latest `agreed_after_s` (s), from the agents' logs.
+    /// Latest `agreed_after_s` (s), from the agents' result files.
     pub agreement_time_s: Option<f64>,
     pub messages_sent: u64,
     pub messages_received: u64,

@@ -163,6 +163,14 @@ pub fn render(s: &Summary) -> String {
     );
     let _ = writeln!(
         o,
+        "first bids by {}   largest gap between an agent's publications {}",
+        s.first_bundle_time_s
+            .map_or("-".into(), |c| format!("{c:.2} s")),
+        s.max_publish_gap_ms
+            .map_or("-".into(), |c| format!("{c:.0} ms"))
+    );
+    let _ = writeln!(
+        o,
         "messages sent {}  received {}  rejected {}  netem dropped {}   GCS solves {}  cache hits {}",
         s.messages_sent,
         s.messages_received,

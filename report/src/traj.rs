@@ -9,7 +9,7 @@
 //! (that is what a multirotor does, and a hovering agent is still in the
 //! way of the others).
 
-use agent::AgentResult;
+use cbba_results::AgentResult;
 use stgcs::Point4;
 
 /// de Casteljau evaluation of a Bezier curve at u ∈ [0, 1].

@@ -2,7 +2,7 @@
 //! kills, missing and bad files, verification of real (straight-line)
 //! trajectories, separation, the table, pictures and the CLI's errors.
 
-use agent::{AgentResult, AgentStatus, Counters, LegResult, TaskView};
+use cbba_results::{AgentResult, AgentStatus, Counters, LegResult, TaskView};
 use report::{AgentFile, Outcome, RunInfo, Summary};
 use scenario::Scenario;
 use std::path::PathBuf;
@@ -96,7 +96,7 @@ fn straight_leg(s: &Scenario, from: [f64; 3], t0: f64, task: &str) -> LegResult 
         arrival: tau,
         bid_arrival: tau,
         cost: tau - t0,
-        lower_bound: tau - t0,
+        lower_bound: Some(tau - t0),
         control_points: vec![vec![
             [from[0], from[1], from[2], t0],
             [p[0], p[1], p[2], tau],
@@ -144,6 +144,7 @@ fn result(s: &Scenario, id: usize, path: &[&str], winners: &[Option<usize>]) -> 
                 .fold(0, |a, b| a * 16 + b)
         ),
         dead: vec![],
+        restarted: vec![],
         unreachable: vec![],
         counters: Counters {
             messages_sent: 10 + id as u64,
@@ -154,6 +155,9 @@ fn result(s: &Scenario, id: usize, path: &[&str], winners: &[Option<usize>]) -> 
             ..Counters::default()
         },
         converged_after_s: 1.0 + id as f64,
+        first_bundle_s: Some(0.5 + id as f64 / 10.0),
+        agreed_after_s: Some(2.0 + id as f64 / 4.0),
+        max_publish_gap_ms: 100.0 + id as f64,
         wall_time_s: 5.0,
     }
 }
@@ -596,30 +600,34 @@ fn separation_finds_the_closest_approach() {
 fn table_pictures_and_summary_file() {
     let s = scenario();
     let dir = tmp("pictures");
-    for r in good(&s) {
-        std::fs::write(
-            dir.join(format!("agent-{}.json", r.id)),
-            serde_json::to_vec(&r).unwrap(),
-        )
-        .unwrap();
+    // The agreement time, first bids and publication gaps come from the
+    // result files (agent logs are not read).
+    let mut rs = good(&s);
+    rs[1].agreed_after_s = Some(2.5);
+    rs[2].first_bundle_s = Some(3.25);
+    rs[0].max_publish_gap_ms = 187.0;
+    for r in &rs {
+        cbba_results::write_result(&dir, r.id, r).unwrap();
     }
-    // Agent logs with the agreement marker (the last one counts).
-    for (id, t) in [(0, "1.25"), (1, "2.5"), (2, "0.75")] {
-        let line = |x: &str| {
-            format!("2026-12-12T17:16:37.870808Z  INFO agent::runtime: {} digest=\"cf23\" after_s={x}\n", report::AGREED_MARKER)
-        };
-        std::fs::write(
-            dir.join(format!("agent-{id}.log")),
-            line("0.1") + "other line\n" + &line(t),
-        )
-        .unwrap();
-    }
+    std::fs::write(
+        dir.join("agent-1.log"),
+        "every agent converged on our digest after_s=9.9\n",
+    )
+    .unwrap();
     let sum = report::summarize_dir(&s, &dir, &RunInfo::default()).unwrap();
     assert!(sum.ok, "{:?}", sum.problems);
     assert_eq!(sum.agents[1].agreed_after_s, Some(2.5));
-    assert_eq!(sum.agreement_time_s, Some(2.5));
+    assert_eq!(
+        sum.agreement_time_s,
+        Some(2.5),
+        "the latest agent's, not a log line's"
+    );
+    assert_eq!(sum.first_bundle_time_s, Some(3.25));
+    assert_eq!(sum.max_publish_gap_ms, Some(187.0));
     let table = report::render_table(&sum);
     assert!(table.contains("(agreement known 2.50 s)"), "{table}");
+    assert!(table.contains("first bids by 3.25 s"), "{table}");
+    assert!(table.contains("publications 187 ms"), "{table}");
     assert!(table.contains("0 a0"), "{table}");
     assert!(table.contains("T0 @ "));
     assert!(table.contains("Mover (moving)"));
@@ -691,11 +699,11 @@ fn sweep_rows_csv_and_plot() {
     let root = tmp("sweep");
     let ok_dir = root.join("loss0.1_delay50_seed2");
     std::fs::create_dir_all(&ok_dir).unwrap();
-    let info = RunInfo {
-        agreed_after_s: [(0, 1.5), (1, 1.25), (2, 1.0)].into(),
-        ..RunInfo::default()
-    };
-    let sum = summarize(&s, &loaded(good(&s)), &info);
+    let mut rs = good(&s);
+    for (r, t) in rs.iter_mut().zip([1.5, 1.25, 1.0]) {
+        r.agreed_after_s = Some(t);
+    }
+    let sum = summarize(&s, &loaded(rs), &RunInfo::default());
     assert_eq!(sum.agreement_time_s, Some(1.5));
     report::write_summary(&ok_dir, &sum).unwrap();
     let bad_dir = root.join("loss0.5_delay200_seed1");

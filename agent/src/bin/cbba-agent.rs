@@ -24,7 +24,7 @@ fn main() -> ExitCode {
     }
     let appender =
         tracing_appender::rolling::never(&config.out, format!("agent-{}.log", config.id));
-    let (writer, _guard) = tracing_appender::non_blocking(appender);
+    let (writer, guard) = tracing_appender::non_blocking(appender);
     tracing_subscriber::fmt()
         .with_env_filter(
             EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info,zenoh=warn")),
@@ -45,43 +45,44 @@ fn main() -> ExitCode {
     };
     let id = config.id;
     let timeout = config.timeout;
-    // The loop honours --timeout between events, but a leg solve in progress
-    // cannot be interrupted: this hard stop covers a planner that overruns.
-    std::thread::spawn(move || {
-        std::thread::sleep(timeout + std::time::Duration::from_secs(10));
-        eprintln!(
-            "cbba-agent {id}: still planning 10 s past --timeout {:.1} s: hard stop (no result file)",
-            timeout.as_secs_f64()
-        );
-        std::process::exit(3);
-    });
+    // No hard-stop thread: planning runs on its own thread, so the loop
+    // honours --timeout and signals at once, mid-solve.
     // Install the handlers before anything slow, so an early SIGINT/SIGTERM
     // is a graceful stop at the first poll, not the default kill.
     let outcome = runtime.block_on(async {
         let shutdown = shutdown_signal()?;
         agent::run(config, shutdown).await
     });
-    match outcome {
+    let code: u8 = match outcome {
         Ok(r) => match r.status {
-            AgentStatus::Done | AgentStatus::Split => ExitCode::SUCCESS,
+            AgentStatus::Done | AgentStatus::Split => 0,
             AgentStatus::Timeout => {
                 eprintln!(
                     "cbba-agent {id}: no agreement within --timeout {:.1} s (state written)",
                     timeout.as_secs_f64()
                 );
-                ExitCode::from(3)
+                3
             }
             AgentStatus::Interrupted => {
                 eprintln!("cbba-agent {id}: interrupted");
-                ExitCode::from(130)
+                130
             }
         },
         Err(e) => {
             tracing::error!("{e}");
             eprintln!("cbba-agent {id}: {e}");
-            ExitCode::from(if e.is_usage() { 2 } else { 1 })
+            if e.is_usage() {
+                2
+            } else {
+                1
+            }
         }
-    }
+    };
+    // The result is written and the session closed: exit now, without
+    // waiting for the runtime's or the planner thread's leftovers (a leg
+    // solve may still be running there). Flush the log first.
+    drop(guard);
+    std::process::exit(code.into())
 }
 
 /// Registers SIGINT and SIGTERM now; the future resolves on either.

@@ -39,44 +39,31 @@ pub fn run_within(
 pub fn describe(m: &Mission, results: &[AgentResult]) {
     for r in results {
         eprintln!(
-            "cfst: {} agent {} {:?} path {:?} arrivals {:?} converged {:.2}s wall {:.2}s {:?}",
+            "cfst: {} agent {} {:?} path {:?} arrivals {:?} first bids {:?}s converged {:.2}s agreed {:?}s wall {:.2}s max publish gap {:.0} ms {:?}",
             m.name,
             r.id,
             r.status,
             r.path,
             r.arrivals,
+            r.first_bundle_s,
             r.converged_after_s,
+            r.agreed_after_s,
             r.wall_time_s,
+            r.max_publish_gap_ms,
             r.counters
         );
     }
 }
 
-/// The task names of agent `id`'s first bundle, from its log line
-/// `first bundle ... bundle=[3, 4, 5]` (None until it is written).
-pub fn first_bundle(m: &Mission, id: usize) -> Option<Vec<String>> {
-    let log = std::fs::read_to_string(m.out.join(format!("agent-{id}.log"))).ok()?;
-    let line = log.lines().rev().find(|l| l.contains("first bundle"))?;
-    let list = line.split("bundle=[").nth(1)?.split(']').next()?;
-    list.split(',')
-        .map(str::trim)
-        .filter(|s| !s.is_empty())
-        .map(|s| {
-            s.parse::<usize>()
-                .ok()
-                .and_then(|j| m.scenario.tasks.get(j))
-                .map(|t| t.name.clone())
-        })
-        .collect()
-}
-
-/// Waits until agent `id` has bid (its first bundle is logged and, 300 ms
-/// later, published a few heartbeats), then returns that bundle.
-pub fn wait_first_bundle(m: &Mission, id: usize) -> Vec<String> {
-    assert!(
-        m.wait_for_log(id, "first bundle", Duration::from_secs(20)),
-        "agent {id} never bid"
-    );
+/// Waits until agent `id` has published bids of its own (seen on the
+/// wire by `obs`) and then 300 ms more (a few heartbeats, so peers have
+/// them too); returns the names of the tasks it held.
+pub fn wait_first_bundle(m: &Mission, obs: &Observer, id: usize) -> Vec<String> {
+    let held = obs
+        .wait_for_bids(id, Duration::from_secs(20))
+        .unwrap_or_else(|| panic!("agent {id} never published bids"));
     std::thread::sleep(Duration::from_millis(300));
-    first_bundle(m, id).unwrap_or_else(|| panic!("agent {id}: unreadable first-bundle log line"))
+    held.iter()
+        .map(|&j| m.scenario.tasks[j].name.clone())
+        .collect()
 }

@@ -10,7 +10,8 @@ use std::time::Duration;
 fn sigkill_mid_auction_survivors_reauction() -> anyhow::Result<()> {
     let mut m = Mission::start("crash", &fixture("crash.toml"))?;
     m.spawn_all()?;
-    let held = wait_first_bundle(&m, 3);
+    let obs = m.observer()?;
+    let held = wait_first_bundle(&m, &obs, 3);
     assert!(
         !held.is_empty(),
         "agent 3 bid on nothing: nothing to re-auction"
@@ -31,17 +32,15 @@ fn sigkill_mid_auction_survivors_reauction() -> anyhow::Result<()> {
     for a in &r {
         assert_eq!(a.dead, vec![3], "agent {}: dead", a.id);
     }
-    let owners = paths(&r);
+    let owners = paths(&m.scenario, &r);
     for t in &held {
-        eprintln!(
-            "cfst: crash: agent 3 had bid on {t}, now held by agent {}",
-            owners[t]
+        let owner = owners.get(t).copied();
+        eprintln!("cfst: crash: agent 3 had bid on {t}, now held by agent {owner:?}");
+        assert!(
+            owner.is_some_and(|o| o < 3),
+            "{t}, held by agent 3 before the kill, was not re-auctioned"
         );
     }
-    assert!(
-        (0..3).any(|i| m.wait_for_log(i, "re-auctioning", Duration::from_millis(1))),
-        "no survivor logged the re-auction"
-    );
     Ok(())
 }
 
@@ -51,15 +50,27 @@ fn sigkill_mid_auction_survivors_reauction() -> anyhow::Result<()> {
 fn sigkill_then_restart_rejoins() -> anyhow::Result<()> {
     let mut m = Mission::start("crash-restart", &fixture("crash-restart.toml"))?;
     m.spawn_all()?;
-    let held = wait_first_bundle(&m, 3);
+    let obs = m.observer()?;
+    let held = wait_first_bundle(&m, &obs, 3);
+    let held_ids: Vec<usize> = held
+        .iter()
+        .filter_map(|t| m.scenario.task_index(t))
+        .collect();
     assert!(!held.is_empty(), "agent 3 bid on nothing");
     assert!(
         !m.out.join("agent-3.json").exists(),
         "agent 3 finished before the kill"
     );
     m.kill(3);
-    let noticed = (0..3).any(|i| m.wait_for_log(i, "re-auctioning", Duration::from_secs(5)));
-    assert!(noticed, "no survivor noticed the death within 5 s");
+    // Noticed on the wire: a survivor no longer lists agent 3 as the winner
+    // of what it held.
+    let noticed = obs.wait_until(Duration::from_secs(5), |l| {
+        (0..3).any(|i| {
+            l[i].as_ref()
+                .is_some_and(|msg| held_ids.iter().all(|&j| msg.cbba.z[j] != Some(3)))
+        })
+    });
+    assert!(noticed, "no survivor released agent 3's tasks within 5 s");
     m.spawn(3)?;
     let exits = m.wait_all(LIMIT)?;
     for e in &exits {
@@ -77,8 +88,9 @@ fn sigkill_then_restart_rejoins() -> anyhow::Result<()> {
         );
     }
     assert!(
-        (0..3).any(|i| m.wait_for_log(i, "rejoins", Duration::from_millis(1))),
-        "no survivor logged the rejoin"
+        r[..3].iter().any(|a| a.restarted == vec![3]),
+        "no survivor saw agent 3 restart: {:?}",
+        r.iter().map(|a| &a.restarted).collect::<Vec<_>>()
     );
     Ok(())
 }

@@ -47,7 +47,7 @@ fn partition_that_never_heals_each_side_plans_alone() -> anyhow::Result<()> {
         for a in &rs {
             assert_eq!(a.unreachable, other, "agent {}: unreachable", a.id);
         }
-        assert_agreement(&rs);
+        assert_agreement(&m.scenario, &rs);
         assert_conflict_free(&m.scenario, &rs);
         assert_all_assigned(&m.scenario, &rs);
         assert_verified(&m.scenario, &rs);

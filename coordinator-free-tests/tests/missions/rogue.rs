@@ -35,6 +35,7 @@ fn well_formed(m: &Mission, sender: usize) -> StateMessage {
         cbba,
         digest,
         gossip,
+        bidding: false,
     }
 }
 
@@ -105,12 +106,12 @@ fn rogue_publisher_is_survived_and_changes_nothing() -> anyhow::Result<()> {
 
     let mut m = Mission::start("rogue", &fixture("rogue.toml"))?;
     m.spawn_all()?;
-    for i in 0..m.n() {
-        assert!(
-            m.wait_for_log(i, "starting", Duration::from_secs(10)),
-            "agent {i} did not start"
-        );
-    }
+    let obs = m.observer()?;
+    assert!(
+        obs.wait_until(Duration::from_secs(10), |l| l.iter().all(Option::is_some)),
+        "not every agent was heard on the wire within 10 s"
+    );
+    drop(obs);
     let endpoints: Vec<String> = (0..m.n()).map(|i| m.endpoint(i)).collect();
     let rogue = RoguePublisher::connect(&endpoints)?;
     let keys = Keys::new(&m.scenario.mission.name);

@@ -1,6 +1,6 @@
 //! `<out>/agent-<id>.json`: what one agent process reports when it stops.
 //! The mission report (`cbba-report`) merges these files; keep fields
-//! additive so older files still parse.
+//! additive (`#[serde(default)]`) so older files still parse.
 
 use serde::{Deserialize, Serialize};
 
@@ -34,8 +34,9 @@ pub struct LegResult {
     pub bid_arrival: f64,
     /// Planner cost of the leg.
     pub cost: f64,
-    /// The relaxation's lower bound on `cost` (= `cost` for straight-line bids).
-    pub lower_bound: f64,
+    /// A certified lower bound on `cost` (= `cost` for straight-line bids);
+    /// `None` when the planner certified none.
+    pub lower_bound: Option<f64>,
     /// Bezier curves of (x, y, z, t) control points.
     pub control_points: Vec<Vec<[f64; 4]>>,
 }
@@ -84,6 +85,12 @@ pub struct Counters {
     pub gcs_solves: u64,
     /// Legs answered from the scorer's cache.
     pub cache_hits: u64,
+    /// Bundle builds finished and used.
+    #[serde(default)]
+    pub builds: u64,
+    /// Bundle builds abandoned because a newer message made them stale.
+    #[serde(default)]
+    pub builds_abandoned: u64,
 }
 
 /// Everything one agent reports (`<out>/agent-<id>.json`).
@@ -115,12 +122,29 @@ pub struct AgentResult {
     pub digest: String,
     /// Peers whose liveliness token vanished (their tasks were re-auctioned).
     pub dead: Vec<usize>,
+    /// Peers that came back after their token vanished (a restart).
+    #[serde(default)]
+    pub restarted: Vec<usize>,
     /// Live peers never heard (or no longer heard) when it stopped.
     pub unreachable: Vec<usize>,
     /// Message, fault and planning counters.
     pub counters: Counters,
     /// Seconds from process start to the last change of its state.
     pub converged_after_s: f64,
+    /// Seconds from process start to its first finished bundle build
+    /// (`None`: it never finished one).
+    #[serde(default)]
+    pub first_bundle_s: Option<f64>,
+    /// Seconds from process start to when it last learned that every agent
+    /// it waits for was converged on its digest (`None`: it never did, or
+    /// its state changed again after that).
+    #[serde(default)]
+    pub agreed_after_s: Option<f64>,
+    /// Largest gap between two of its own consecutive state publications
+    /// (ms): the heartbeat kept going while it planned iff this stays near
+    /// `comms.heartbeat_ms`.
+    #[serde(default)]
+    pub max_publish_gap_ms: f64,
     /// Seconds from process start to writing this file.
     pub wall_time_s: f64,
 }

@@ -1,0 +1,712 @@
+//! The agent's decisions as a pure state machine (docs/DESIGN.md §6), in the
+//! style of raft-rs's `RawNode`: no sockets, threads, clocks or files.
+//! The driver ([`crate::run`]) feeds it events with the time they happened
+//! ([`Node::step`], [`Node::tick`]) and carries out the [`Action`]s it
+//! returns: publish a message, start or abandon a bundle build, finish.
+//!
+//! ```text
+//! start            → Publish(empty, bidding) + Build
+//! State(msg)       → consensus → [Abandon stale build] → Build → Publish if changed
+//! Built(agent)     → adopt (replaying what arrived meanwhile) → Publish
+//! Alive(k, false)  → finished | dead (re-auction) | unreachable
+//! Alive(k, true)   → restarted peer rejoins
+//! tick             → unreachable after split_after of silence; converged; done; linger → Finish
+//! ```
+//!
+//! **Builds run elsewhere.** A [`Action::Build`] carries a copy of the CBBA
+//! state; the driver plans on it in a worker and hands the result back as
+//! [`Event::Built`]. Meanwhile the node stays authoritative: every message
+//! and liveliness change is applied to its own state at once, and kept.
+//! If one of them changes (y, z, bundle), the build in flight is stale:
+//! [`Action::Abandon`] (the worker stops at its next leg) and, once it is
+//! back, a new build from the current state. Otherwise the built state is
+//! adopted and what arrived meanwhile is replayed on it, exactly as if the
+//! messages had come right after the build; so bids are never published
+//! from a state older than the last message heard.
+//!
+//! **Converged**: not bidding, (y, z, bundle) unchanged for `quiet`, and
+//! the latest message of every live, reachable, unfinished neighbour
+//! carries our digest and is not bidding. **Done**: converged, and gossip
+//! shows every agent that is not dead or unreachable converged on our
+//! digest. It then lingers (at most `linger`) until every such agent
+//! reports done, so peers learn the outcome, and finishes.
+//!
+//! **Membership**: a peer whose token vanishes after it reported
+//! agreement with us has *finished*; otherwise it is *dead* and its tasks
+//! are re-auctioned. A token that vanishes while the peer was unheard
+//! (never, or for `split_after / 2`) means *unreachable*: the far side of
+//! a partition finishing. A token that comes back, or a message counted
+//! above the time the token went (counters start at unix milliseconds), is
+//! a *restart*. A peer unheard, directly or by gossip, for `split_after`
+//! (counted from the start for a peer never heard) is *unreachable*:
+//! treated as dead for the auction, status `Split`. Hearing it undoes that.
+//! Silence decides, not slowness: a planning agent still publishes.
+
+use crate::wire::{Gossip, StateMessage, WIRE_VERSION};
+use cbba::{CbbaAgent, CbbaMessage};
+use cbba_results::AgentStatus;
+use std::collections::BTreeSet;
+use std::time::{Duration, Instant};
+use tracing::{debug, info, warn};
+
+/// What the node needs to know about the mission and its timers.
+#[derive(Debug, Clone)]
+pub struct NodeConfig {
+    /// This agent's id.
+    pub me: usize,
+    /// Number of agents in the scenario.
+    pub n: usize,
+    /// Number of tasks (for message validation).
+    pub n_tasks: usize,
+    /// `Scenario::mission_hash()`: messages of other missions are rejected.
+    pub mission_hash: u64,
+    /// `neighbours[k]`: messages from agent k count (the topology).
+    pub neighbours: Vec<bool>,
+    /// Quiet period before converged (`comms.quiet_ms`, default 1 s).
+    pub quiet: Duration,
+    /// Silence after which a live peer is unreachable (`--split-after`, default 8 s).
+    pub split_after: Duration,
+    /// Longest wait after agreement for peers to learn it (`--linger`, default 2 s).
+    pub linger: Duration,
+}
+
+impl NodeConfig {
+    /// The node's settings for agent `me` of `scenario`.
+    pub fn from_scenario(
+        scenario: &scenario::Scenario,
+        me: usize,
+        split_after: Duration,
+        linger: Duration,
+    ) -> NodeConfig {
+        let n = scenario.agents.len();
+        NodeConfig {
+            me,
+            n,
+            n_tasks: scenario.tasks.len(),
+            mission_hash: scenario.mission_hash(),
+            neighbours: (0..n).map(|k| k != me && scenario.linked(me, k)).collect(),
+            quiet: Duration::from_millis(scenario.comms.quiet_ms),
+            split_after,
+            linger,
+        }
+    }
+
+    /// Checks ids and durations.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.me >= self.n {
+            return Err(format!("agent id {} of {} agents", self.me, self.n));
+        }
+        if self.neighbours.len() != self.n {
+            return Err(format!(
+                "{} neighbour flags for {} agents",
+                self.neighbours.len(),
+                self.n
+            ));
+        }
+        if self.split_after.is_zero() {
+            return Err("split_after must be positive".into());
+        }
+        Ok(())
+    }
+}
+
+/// Something that happened, for [`Node::step`].
+#[derive(Debug, Clone)]
+pub enum Event {
+    /// A state message from agent `src` (after netem), still encoded.
+    State { src: usize, bytes: Vec<u8> },
+    /// Agent `id`'s liveliness token appeared (`present`) or vanished.
+    Alive { id: usize, present: bool },
+    /// The build `gen` ended: the built state, or `None` when the worker
+    /// abandoned it.
+    Built {
+        gen: u64,
+        agent: Option<Box<CbbaAgent>>,
+    },
+}
+
+/// What the driver must do, in order.
+#[derive(Debug, Clone)]
+pub enum Action {
+    /// Publish this state message on our state key.
+    Publish(Box<StateMessage>),
+    /// Build the bundle of this state (in a worker) and return it as
+    /// [`Event::Built`] with the same `gen`.
+    Build { gen: u64, agent: Box<CbbaAgent> },
+    /// The build `gen` is stale: stop it at the next leg.
+    Abandon { gen: u64 },
+    /// Stop with this status (after a last publication).
+    Finish(AgentStatus),
+}
+
+/// Liveliness of a peer as seen through its token.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Liveness {
+    /// No token seen yet.
+    Unknown,
+    Present,
+    /// The token went at this unix time (ms).
+    Vanished(u64),
+}
+
+/// A change of the CBBA state kept while a build is in flight, to replay
+/// on the built state.
+#[derive(Debug, Clone)]
+enum Input {
+    Message(CbbaMessage),
+    Dead(usize),
+    Alive(usize),
+}
+
+/// The build in flight.
+#[derive(Debug, Clone)]
+struct InFlight {
+    /// Its generation (matches [`Event::Built`]).
+    gen: u64,
+    /// Inputs applied to the node's state since the build started.
+    since: Vec<Input>,
+    /// One of them changed (y, z, bundle): the result is of no use.
+    stale: bool,
+}
+
+/// Counters the node keeps (the driver adds transport and netem ones).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct NodeCounters {
+    /// Valid state messages processed.
+    pub received: u64,
+    /// Messages dropped as invalid, foreign or from unknown ids.
+    pub rejected: u64,
+    /// Messages from agents that are not neighbours.
+    pub ignored: u64,
+    /// Builds finished and adopted.
+    pub builds: u64,
+    /// Builds abandoned as stale.
+    pub abandoned: u64,
+}
+
+/// One agent's decisions; see the module docs.
+#[derive(Debug, Clone)]
+pub struct Node {
+    cfg: NodeConfig,
+    /// The authoritative CBBA state: every input is applied here at once.
+    cbba: CbbaAgent,
+    /// When the node started (all reported times are relative to it).
+    start: Instant,
+    /// Unix time (ms) at `start`, for restart detection.
+    unix_start_ms: u64,
+    /// Latest self-report of every agent (ours at `me`).
+    view: Vec<Gossip>,
+    /// When `view[k]` last advanced (`start` until then).
+    advanced: Vec<Instant>,
+    /// Counter, digest and bidding flag of each neighbour's latest direct message.
+    latest: Vec<Option<(u64, u64, bool)>>,
+    liveness: Vec<Liveness>,
+    dead: BTreeSet<usize>,
+    finished: BTreeSet<usize>,
+    unreachable: BTreeSet<usize>,
+    restarted: BTreeSet<usize>,
+    /// (digest, bundle) at the last change, and when.
+    fingerprint: (u64, Vec<usize>),
+    last_change: Instant,
+    converged: bool,
+    done: bool,
+    /// When `done` last became true (for linger and the agreement time).
+    done_at: Option<Instant>,
+    first_bundle_at: Option<Instant>,
+    build: Option<InFlight>,
+    /// A build is due once none is in flight.
+    rebuild_wanted: bool,
+    next_gen: u64,
+    /// What we last told peers (converged, done, bidding): a flip is published at once.
+    told: (bool, bool, bool),
+    finish: Option<AgentStatus>,
+    counters: NodeCounters,
+}
+
+impl Node {
+    /// A node around `cbba` (whose counter floor the caller has set).
+    pub fn new(cfg: NodeConfig, cbba: CbbaAgent, start: Instant, unix_start_ms: u64) -> Node {
+        let n = cfg.n;
+        Node {
+            view: vec![Gossip::default(); n],
+            advanced: vec![start; n],
+            latest: vec![None; n],
+            liveness: vec![Liveness::Unknown; n],
+            dead: BTreeSet::new(),
+            finished: BTreeSet::new(),
+            unreachable: BTreeSet::new(),
+            restarted: BTreeSet::new(),
+            fingerprint: (cbba.digest(), cbba.bundle().to_vec()),
+            last_change: start,
+            converged: false,
+            done: false,
+            done_at: None,
+            first_bundle_at: None,
+            build: None,
+            rebuild_wanted: true,
+            next_gen: 0,
+            told: (false, false, true),
+            finish: None,
+            counters: NodeCounters::default(),
+            cbba,
+            start,
+            unix_start_ms,
+            cfg,
+        }
+    }
+
+    /// The first actions: publish the (empty) state at once, flagged
+    /// bidding, and start the first build.
+    pub fn start(&mut self, now: Instant) -> Vec<Action> {
+        let mut out = Vec::new();
+        self.pump(now, &mut out);
+        out.push(self.publish());
+        out
+    }
+
+    /// Whether a state sample on agent `key_id`'s key may go on to netem
+    /// and [`Node::step`]: counts ids outside the scenario as rejected and
+    /// non-neighbours as ignored.
+    pub fn admit(&mut self, key_id: usize) -> bool {
+        if key_id >= self.cfg.n || key_id == self.cfg.me {
+            self.counters.rejected += 1;
+            false
+        } else if !self.cfg.neighbours[key_id] {
+            self.counters.ignored += 1;
+            false
+        } else {
+            true
+        }
+    }
+
+    /// Counts a sample the transport could not attribute to an agent.
+    pub fn reject(&mut self) {
+        self.counters.rejected += 1;
+    }
+
+    /// Handles one event that happened at `now`.
+    pub fn step(&mut self, event: Event, now: Instant) -> Vec<Action> {
+        let mut out = Vec::new();
+        if self.finish.is_some() {
+            return out;
+        }
+        let publish = match event {
+            Event::State { src, bytes } => self.on_state(src, &bytes, now, &mut out),
+            Event::Alive { id, present } => self.on_liveliness(id, present, now, &mut out),
+            Event::Built { gen, agent } => self.on_built(gen, agent, now, &mut out),
+        };
+        self.after(now, publish, &mut out);
+        out
+    }
+
+    /// The heartbeat (and any timer): membership, convergence, done,
+    /// linger; always publishes.
+    pub fn tick(&mut self, now: Instant) -> Vec<Action> {
+        let mut out = Vec::new();
+        if self.finish.is_some() {
+            return out;
+        }
+        self.check_membership(now, &mut out);
+        self.after(now, true, &mut out);
+        out
+    }
+
+    /// Stops now with `status` (shutdown, timeout): abandons a build in
+    /// flight and publishes a last time.
+    pub fn stop(&mut self, status: AgentStatus) -> Vec<Action> {
+        let mut out = Vec::new();
+        if let Some(b) = &self.build {
+            out.push(Action::Abandon { gen: b.gen });
+        }
+        out.push(self.publish());
+        self.finish = Some(status);
+        out.push(Action::Finish(status));
+        out
+    }
+
+    /// When, after `now`, the node needs a [`Node::tick`] sooner than the
+    /// heartbeat: the end of the quiet period, if one is pending.
+    pub fn wake_at(&self, now: Instant) -> Option<Instant> {
+        let at = self.last_change + self.cfg.quiet;
+        (!self.converged && !self.bidding() && at > now).then_some(at)
+    }
+
+    /// The CBBA state.
+    pub fn cbba(&self) -> &CbbaAgent {
+        &self.cbba
+    }
+    /// A build is in flight or due.
+    pub fn bidding(&self) -> bool {
+        self.build.is_some() || self.rebuild_wanted
+    }
+    pub fn converged(&self) -> bool {
+        self.converged
+    }
+    pub fn done(&self) -> bool {
+        self.done
+    }
+    /// How it ended, once it did.
+    pub fn finished_with(&self) -> Option<AgentStatus> {
+        self.finish
+    }
+    pub fn counters(&self) -> NodeCounters {
+        self.counters
+    }
+    /// Peers whose token vanished before they agreed (re-auctioned).
+    pub fn dead(&self) -> Vec<usize> {
+        self.dead.iter().copied().collect()
+    }
+    /// Peers unheard for `split_after` (or gone while unheard).
+    pub fn unreachable(&self) -> Vec<usize> {
+        self.unreachable.iter().copied().collect()
+    }
+    /// Peers that left after agreeing with us.
+    pub fn finished_peers(&self) -> Vec<usize> {
+        self.finished.iter().copied().collect()
+    }
+    /// Peers seen coming back after their token vanished.
+    pub fn restarted(&self) -> Vec<usize> {
+        self.restarted.iter().copied().collect()
+    }
+    /// Seconds from the start to the last change of (y, z, bundle).
+    pub fn converged_after_s(&self) -> f64 {
+        (self.last_change - self.start).as_secs_f64()
+    }
+    /// Seconds from the start to the first adopted build.
+    pub fn first_bundle_s(&self) -> Option<f64> {
+        self.first_bundle_at.map(|t| (t - self.start).as_secs_f64())
+    }
+    /// Seconds from the start to when it last knew everyone agreed
+    /// (`None` if it does not know it now).
+    pub fn agreed_after_s(&self) -> Option<f64> {
+        self.done_at
+            .filter(|_| self.done)
+            .map(|t| (t - self.start).as_secs_f64())
+    }
+
+    // ---- events -------------------------------------------------------
+
+    fn on_state(&mut self, src: usize, bytes: &[u8], now: Instant, out: &mut Vec<Action>) -> bool {
+        let c = &self.cfg;
+        let msg = match StateMessage::decode(bytes, src, c.mission_hash, c.n, c.n_tasks) {
+            Ok(m) => m,
+            Err(e) => {
+                self.counters.rejected += 1;
+                debug!(src, "rejected: {e}");
+                return false;
+            }
+        };
+        self.counters.received += 1;
+        if let Liveness::Vanished(at_ms) = self.liveness[src] {
+            // Counters start at the process's unix milliseconds and grow
+            // ~10/s, so a counter above the vanishing time is a new
+            // incarnation whose token came before the old one's deletion;
+            // anything else is a late message of the old one: no revival.
+            if msg.cbba.counter > at_ms {
+                info!(agent = src, "messages of a restarted peer: alive");
+                self.liveness[src] = Liveness::Present;
+                self.restarted.insert(src);
+                self.finished.remove(&src);
+                self.dead.remove(&src);
+                self.unreachable.remove(&src);
+                self.apply(Input::Alive(src), out);
+            }
+        } else if self.unreachable.remove(&src) || self.dead.remove(&src) {
+            info!(agent = src, "heard again: reachable");
+            self.apply(Input::Alive(src), out);
+        }
+        for (k, g) in msg.gossip.iter().enumerate() {
+            if k != self.cfg.me && self.view[k].merge(g) {
+                self.advanced[k] = now;
+            }
+        }
+        if self.latest[src].is_none_or(|(c, _, _)| msg.cbba.counter > c) {
+            self.latest[src] = Some((msg.cbba.counter, msg.digest, msg.bidding));
+        }
+        // CBBA itself ignores the messages of agents it holds dead.
+        self.apply(Input::Message(msg.cbba), out);
+        false
+    }
+
+    fn on_liveliness(
+        &mut self,
+        k: usize,
+        present: bool,
+        now: Instant,
+        out: &mut Vec<Action>,
+    ) -> bool {
+        if k >= self.cfg.n || k == self.cfg.me {
+            return false;
+        }
+        if present {
+            let was = self.liveness[k];
+            self.liveness[k] = Liveness::Present;
+            if matches!(was, Liveness::Vanished(_)) {
+                info!(agent = k, "liveliness back: restarted peer rejoins");
+                self.restarted.insert(k);
+                self.dead.remove(&k);
+                self.finished.remove(&k);
+                self.unreachable.remove(&k);
+                self.advanced[k] = now;
+                self.apply(Input::Alive(k), out);
+            }
+            return false;
+        }
+        self.liveness[k] = Liveness::Vanished(self.unix_ms(now));
+        let g = self.view[k];
+        if (g.converged || g.done) && g.digest == self.cbba.digest() {
+            info!(agent = k, "liveliness gone after agreeing: finished");
+            self.finished.insert(k);
+            return false;
+        }
+        let unheard =
+            self.view[k].counter == 0 || now - self.advanced[k] >= self.cfg.split_after / 2;
+        if unheard {
+            // The other side of a partition giving up on us: it was
+            // unreachable long before its token went.
+            warn!(agent = k, "liveliness gone while unheard: unreachable");
+            self.unreachable.insert(k);
+        } else {
+            warn!(agent = k, "liveliness gone: dead, re-auctioning its tasks");
+            self.dead.insert(k);
+        }
+        self.apply(Input::Dead(k), out);
+        true
+    }
+
+    fn on_built(
+        &mut self,
+        gen: u64,
+        agent: Option<Box<CbbaAgent>>,
+        now: Instant,
+        out: &mut Vec<Action>,
+    ) -> bool {
+        let Some(b) = self.build.take_if(|b| b.gen == gen) else {
+            debug!(gen, "result of an unknown build ignored");
+            return false;
+        };
+        match agent {
+            Some(mut built) if !b.stale => {
+                let mut changed = false;
+                for input in &b.since {
+                    changed |= apply_to(&mut built, input);
+                }
+                // Heartbeats went out during the build: count on from there.
+                built.set_counter_floor(self.cbba.counter());
+                self.cbba = *built;
+                self.counters.builds += 1;
+                if self.first_bundle_at.is_none() {
+                    self.first_bundle_at = Some(now);
+                    info!(
+                        after_s = (now - self.start).as_secs_f64(),
+                        bundle = ?self.cbba.bundle(),
+                        "first bundle"
+                    );
+                }
+                if changed {
+                    self.rebuild_wanted = true;
+                }
+            }
+            _ => {
+                self.counters.abandoned += 1;
+                self.rebuild_wanted = true;
+            }
+        }
+        self.pump(now, out);
+        false
+    }
+
+    // ---- state --------------------------------------------------------
+
+    /// Applies one input to the state now, keeps it for the build in
+    /// flight, and marks that build stale when the input changed (y, z,
+    /// bundle).
+    fn apply(&mut self, input: Input, out: &mut Vec<Action>) {
+        let changed = apply_to(&mut self.cbba, &input);
+        if let Some(b) = &mut self.build {
+            b.since.push(input);
+            if changed && !b.stale {
+                b.stale = true;
+                debug!(gen = b.gen, "build made stale by a newer input: abandoning");
+                out.push(Action::Abandon { gen: b.gen });
+            }
+        }
+        if changed {
+            self.rebuild_wanted = true;
+        }
+    }
+
+    /// Starts the wanted build when none is in flight.
+    fn pump(&mut self, _now: Instant, out: &mut Vec<Action>) {
+        if self.rebuild_wanted && self.build.is_none() {
+            self.rebuild_wanted = false;
+            self.next_gen += 1;
+            self.build = Some(InFlight {
+                gen: self.next_gen,
+                since: Vec::new(),
+                stale: false,
+            });
+            out.push(Action::Build {
+                gen: self.next_gen,
+                agent: Box::new(self.cbba.clone()),
+            });
+        }
+    }
+
+    /// After any event: start a due build, note changes, update
+    /// convergence and done, publish what peers must hear, finish.
+    fn after(&mut self, now: Instant, mut publish: bool, out: &mut Vec<Action>) {
+        self.pump(now, out);
+        publish |= self.change_check(now);
+        self.update_convergence(now);
+        let told = (self.converged, self.done, self.bidding());
+        // Tell peers at once: their convergence and done checks wait on us.
+        publish |= told != self.told;
+        if publish {
+            out.push(self.publish());
+        }
+        if self.done {
+            let at = *self.done_at.get_or_insert(now);
+            let all_done = self
+                .required()
+                .iter()
+                .all(|&k| self.finished.contains(&k) || self.view[k].done);
+            if all_done || now - at >= self.cfg.linger {
+                let status = if self.unreachable.is_empty() {
+                    AgentStatus::Done
+                } else {
+                    AgentStatus::Split
+                };
+                // One last message so peers see the final report.
+                if !publish {
+                    out.push(self.publish());
+                }
+                self.finish = Some(status);
+                out.push(Action::Finish(status));
+            }
+        } else {
+            self.done_at = None;
+        }
+    }
+
+    /// Notes a change of (y, z, bundle): restarts the quiet period.
+    fn change_check(&mut self, now: Instant) -> bool {
+        let fp = (self.cbba.digest(), self.cbba.bundle().to_vec());
+        if fp == self.fingerprint {
+            return false;
+        }
+        self.fingerprint = fp;
+        self.last_change = now;
+        self.converged = false;
+        if self.done {
+            info!("state changed after agreement: resuming");
+        }
+        self.done = false;
+        true
+    }
+
+    /// Agents whose agreement we need: all but us, the dead and the unreachable.
+    fn required(&self) -> Vec<usize> {
+        (0..self.cfg.n)
+            .filter(|&k| {
+                k != self.cfg.me && !self.dead.contains(&k) && !self.unreachable.contains(&k)
+            })
+            .collect()
+    }
+
+    fn update_convergence(&mut self, now: Instant) {
+        let digest = self.cbba.digest();
+        let quiet = now - self.last_change >= self.cfg.quiet;
+        let neighbours_agree = (0..self.cfg.n)
+            .filter(|&k| self.cfg.neighbours[k])
+            .filter(|k| {
+                !self.dead.contains(k)
+                    && !self.unreachable.contains(k)
+                    && !self.finished.contains(k)
+            })
+            .all(|k| self.latest[k].is_some_and(|(_, d, bidding)| d == digest && !bidding));
+        let converged = !self.bidding() && quiet && neighbours_agree;
+        if converged != self.converged {
+            debug!(converged, digest = format!("{digest:016x}"), "convergence");
+            self.converged = converged;
+        }
+        let done = converged
+            && self
+                .required()
+                .iter()
+                .all(|&k| self.view[k].converged && self.view[k].digest == digest);
+        if done && !self.done {
+            info!(
+                digest = format!("{digest:016x}"),
+                after_s = (now - self.start).as_secs_f64(),
+                "every agent converged on our digest"
+            );
+        }
+        self.done = done;
+    }
+
+    /// Peers unheard for `split_after` become unreachable.
+    fn check_membership(&mut self, now: Instant, out: &mut Vec<Action>) {
+        for k in 0..self.cfg.n {
+            if k == self.cfg.me
+                || self.dead.contains(&k)
+                || self.finished.contains(&k)
+                || self.unreachable.contains(&k)
+            {
+                continue;
+            }
+            let unheard = now - self.advanced[k];
+            if unheard >= self.cfg.split_after {
+                warn!(
+                    agent = k,
+                    unheard_s = unheard.as_secs_f64(),
+                    "unreachable: finishing without it"
+                );
+                self.unreachable.insert(k);
+                self.apply(Input::Dead(k), out);
+            }
+        }
+    }
+
+    /// Our next message (increments the CBBA counter).
+    fn publish(&mut self) -> Action {
+        let cbba = self.cbba.message();
+        let digest = cbba.digest();
+        let bidding = self.bidding();
+        self.view[self.cfg.me] = Gossip {
+            counter: cbba.counter,
+            digest,
+            converged: self.converged,
+            done: self.done,
+        };
+        self.told = (self.converged, self.done, bidding);
+        Action::Publish(Box::new(StateMessage {
+            version: WIRE_VERSION,
+            mission_hash: self.cfg.mission_hash,
+            cbba,
+            digest,
+            gossip: self.view.clone(),
+            bidding,
+        }))
+    }
+
+    fn unix_ms(&self, now: Instant) -> u64 {
+        self.unix_start_ms + (now - self.start).as_millis() as u64
+    }
+}
+
+/// One input on a CBBA state; whether (y, z, bundle) changed.
+fn apply_to(cbba: &mut CbbaAgent, input: &Input) -> bool {
+    match input {
+        Input::Message(m) => cbba.handle_message(m),
+        Input::Dead(k) => cbba.mark_dead(*k),
+        Input::Alive(k) => {
+            cbba.mark_alive(*k);
+            false
+        }
+    }
+}
+
+#[cfg(test)]
+#[path = "node_tests.rs"]
+mod tests;

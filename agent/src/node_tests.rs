@@ -1,0 +1,634 @@
+//! The node's transitions, one by one, with no processes, sockets or
+//! threads: builds run synchronously with real straight-line scorers, and
+//! messages go from one node's `Publish` to another's `step`.
+
+use super::*;
+use cbba::{AnyScorer, Scorer};
+use scenario::Scenario;
+
+const SCENARIO: &str = r#"
+[mission]
+name = "node-test"
+horizon = 60.0
+
+[world]
+min = [0.0, 0.0, 0.0]
+max = [100.0, 100.0, 30.0]
+
+[agent_defaults]
+max_speed = 10.0
+capacity = 2
+radius = 0.5
+
+[[agents]]
+name = "a"
+start = [5.0, 5.0, 5.0]
+
+[[agents]]
+name = "b"
+start = [95.0, 95.0, 5.0]
+
+[[agents]]
+name = "c"
+start = [5.0, 95.0, 5.0]
+
+[[tasks]]
+name = "near-a"
+position = [15.0, 10.0, 5.0]
+reward = 50.0
+
+[[tasks]]
+name = "near-b"
+position = [85.0, 90.0, 5.0]
+reward = 50.0
+
+[[tasks]]
+name = "near-c"
+position = [10.0, 85.0, 5.0]
+reward = 50.0
+
+[planner]
+bids = "straight-line"
+
+[comms]
+heartbeat_ms = 100
+quiet_ms = 1000
+"#;
+
+const SPLIT: Duration = Duration::from_secs(8);
+const LINGER: Duration = Duration::from_secs(2);
+const UNIX0: u64 = 1_765_000_000_000;
+
+fn scenario() -> Scenario {
+    Scenario::from_toml(SCENARIO, "node-test.toml").expect("scenario")
+}
+
+fn ms(t: u64) -> Duration {
+    Duration::from_millis(t)
+}
+
+/// One node with its scorer and what it asked for.
+struct Peer {
+    node: Node,
+    scorer: AnyScorer,
+    /// The build it asked for and not yet got back (gen, state, abandoned).
+    build: Option<(u64, Box<CbbaAgent>, bool)>,
+    /// Its publications, oldest first.
+    sent: Vec<StateMessage>,
+    finish: Option<AgentStatus>,
+    abandons: Vec<u64>,
+}
+
+impl Peer {
+    fn new(s: &Scenario, id: usize, t0: Instant) -> Peer {
+        let mut cbba =
+            CbbaAgent::new(cbba::AgentConfig::from_scenario(s, id).expect("cfg")).expect("cbba");
+        cbba.set_counter_floor(UNIX0);
+        Peer {
+            node: Node::new(
+                NodeConfig::from_scenario(s, id, SPLIT, LINGER),
+                cbba,
+                t0,
+                UNIX0,
+            ),
+            scorer: AnyScorer::from_scenario(s, id, None).expect("scorer"),
+            build: None,
+            sent: Vec::new(),
+            finish: None,
+            abandons: Vec::new(),
+        }
+    }
+
+    /// A later incarnation of agent `id`, started at `now` when the unix
+    /// clock read `unix_ms` (its counters start there).
+    fn incarnation(s: &Scenario, id: usize, now: Instant, unix_ms: u64) -> Peer {
+        let mut p = Peer::new(s, id, now);
+        let mut cbba = p.node.cbba().clone();
+        cbba.set_counter_floor(unix_ms);
+        p.node = Node::new(
+            NodeConfig::from_scenario(s, id, SPLIT, LINGER),
+            cbba,
+            now,
+            unix_ms,
+        );
+        p
+    }
+
+    fn take(&mut self, actions: Vec<Action>) {
+        for a in actions {
+            match a {
+                Action::Publish(m) => self.sent.push(*m),
+                Action::Build { gen, agent } => {
+                    assert!(self.build.is_none(), "two builds in flight");
+                    self.build = Some((gen, agent, false));
+                }
+                Action::Abandon { gen } => {
+                    self.abandons.push(gen);
+                    if let Some(b) = self.build.as_mut().filter(|b| b.0 == gen) {
+                        b.2 = true;
+                    }
+                }
+                Action::Finish(s) => self.finish = Some(s),
+            }
+        }
+    }
+
+    fn start(&mut self, now: Instant) {
+        let a = self.node.start(now);
+        self.take(a);
+    }
+
+    /// Runs the requested build to its end (as the worker would) and hands
+    /// it back; an abandoned one comes back empty.
+    fn finish_build(&mut self, now: Instant) {
+        let (gen, mut agent, abandoned) = self.build.take().expect("a build was asked for");
+        let agent = if abandoned {
+            None
+        } else {
+            agent.build_bundle(&mut self.scorer);
+            Some(agent)
+        };
+        let a = self.node.step(Event::Built { gen, agent }, now);
+        self.take(a);
+    }
+
+    fn tick(&mut self, now: Instant) {
+        let a = self.node.tick(now);
+        self.take(a);
+    }
+
+    fn hear(&mut self, msg: &StateMessage, now: Instant) {
+        let a = self.node.step(
+            Event::State {
+                src: msg.cbba.sender,
+                bytes: msg.encode(),
+            },
+            now,
+        );
+        self.take(a);
+    }
+
+    fn alive(&mut self, id: usize, present: bool, now: Instant) {
+        let a = self.node.step(Event::Alive { id, present }, now);
+        self.take(a);
+    }
+
+    fn last(&self) -> &StateMessage {
+        self.sent.last().expect("published something")
+    }
+
+    fn bundle_names(&self, s: &Scenario) -> Vec<String> {
+        self.node
+            .cbba()
+            .bundle()
+            .iter()
+            .map(|&j| s.tasks[j].name.clone())
+            .collect()
+    }
+}
+
+/// Every peer's latest message to every other peer, then a tick each.
+fn exchange(peers: &mut [Peer], now: Instant) {
+    let msgs: Vec<Option<StateMessage>> = peers.iter().map(|p| p.sent.last().cloned()).collect();
+    for (i, p) in peers.iter_mut().enumerate() {
+        for (k, m) in msgs.iter().enumerate() {
+            if let (true, Some(m)) = (i != k, m) {
+                p.hear(m, now);
+            }
+        }
+    }
+    for p in peers.iter_mut() {
+        if p.build.is_some() {
+            p.finish_build(now);
+        }
+        p.tick(now);
+    }
+}
+
+/// Runs three peers to the end with 100 ms rounds; returns the time.
+fn run_to_end(peers: &mut [Peer], t0: Instant, limit: Duration) -> Instant {
+    let mut now = t0;
+    while peers.iter().any(|p| p.finish.is_none()) {
+        now += ms(100);
+        assert!(now - t0 < limit, "no end within {limit:?}");
+        exchange(peers, now);
+    }
+    now
+}
+
+fn three(t0: Instant) -> (Scenario, Vec<Peer>) {
+    let s = scenario();
+    let mut peers: Vec<Peer> = (0..3).map(|i| Peer::new(&s, i, t0)).collect();
+    for p in &mut peers {
+        p.start(t0);
+    }
+    (s, peers)
+}
+
+#[test]
+fn start_publishes_an_empty_bidding_state_and_asks_for_a_build() {
+    let t0 = Instant::now();
+    let s = scenario();
+    let mut p = Peer::new(&s, 0, t0);
+    p.start(t0);
+    assert_eq!(p.sent.len(), 1, "one publication at once");
+    let m = p.last();
+    assert!(m.bidding, "the first message says bidding");
+    assert!(m.cbba.z.iter().all(Option::is_none), "and holds nothing");
+    assert!(
+        m.cbba.counter > UNIX0,
+        "counters start above the unix floor"
+    );
+    assert!(p.build.is_some(), "a build is asked for");
+    assert!(p.node.bidding() && !p.node.converged());
+    assert_eq!(p.node.first_bundle_s(), None);
+}
+
+#[test]
+fn heartbeats_go_out_while_the_build_runs_and_the_build_is_adopted() {
+    let t0 = Instant::now();
+    let s = scenario();
+    let mut p = Peer::new(&s, 0, t0);
+    p.start(t0);
+    // A slow build: ten heartbeats while it runs, each a publication, all bidding.
+    for k in 1..=10 {
+        p.tick(t0 + ms(100 * k));
+    }
+    assert_eq!(p.sent.len(), 11);
+    assert!(p.sent.iter().all(|m| m.bidding));
+    let counter_before = p.last().cbba.counter;
+    p.finish_build(t0 + ms(1050));
+    assert_eq!(p.bundle_names(&s), ["near-a", "near-c"]);
+    let m = p.last();
+    assert!(!m.bidding, "the bids go out at once, not bidding");
+    assert!(
+        m.cbba.counter > counter_before,
+        "the counter goes on above the heartbeats sent during the build"
+    );
+    assert_eq!(p.node.first_bundle_s(), Some(1.05));
+    assert_eq!(p.node.counters().builds, 1);
+}
+
+#[test]
+fn a_message_that_changes_the_state_abandons_the_build_in_flight() {
+    let t0 = Instant::now();
+    let s = scenario();
+    let (mut a, mut b) = (Peer::new(&s, 0, t0), Peer::new(&s, 1, t0));
+    a.start(t0);
+    b.start(t0);
+    b.finish_build(t0 + ms(10));
+    // b now claims near-b (and more); a is still building from the empty state.
+    let gen = a.build.as_ref().map(|b| b.0).expect("building");
+    a.hear(b.last(), t0 + ms(20));
+    assert_eq!(a.abandons, vec![gen], "the stale build is abandoned");
+    a.finish_build(t0 + ms(30)); // comes back empty
+    assert_eq!(a.node.counters().abandoned, 1);
+    assert_eq!(a.node.counters().builds, 0);
+    let (gen2, snapshot, _) = a.build.as_ref().expect("a new build is asked for");
+    assert!(*gen2 > gen);
+    assert_eq!(
+        snapshot.z(),
+        a.node.cbba().z(),
+        "the new build starts from the state with b's bids"
+    );
+    // No publication of a's own bids happened before the fresh build.
+    assert!(a
+        .sent
+        .iter()
+        .all(|m| m.cbba.z.iter().all(|w| *w != Some(0))));
+    a.finish_build(t0 + ms(40));
+    assert!(!a.node.cbba().bundle().is_empty());
+}
+
+#[test]
+fn a_message_that_changes_nothing_is_replayed_on_the_built_state() {
+    let t0 = Instant::now();
+    let s = scenario();
+    let (mut a, mut b) = (Peer::new(&s, 0, t0), Peer::new(&s, 1, t0));
+    a.start(t0);
+    b.start(t0);
+    // b's empty bidding state changes nothing of a's: a's build goes on.
+    a.hear(b.last(), t0 + ms(20));
+    assert!(a.abandons.is_empty());
+    a.finish_build(t0 + ms(30));
+    assert_eq!(a.node.counters().builds, 1);
+    assert_eq!(a.bundle_names(&s), ["near-a", "near-c"]);
+    // b bids later; a hears it and rebuilds on the merged state.
+    b.finish_build(t0 + ms(40));
+    a.hear(b.last(), t0 + ms(50));
+    assert!(a.build.is_some(), "consensus changed a's state: rebuild");
+}
+
+#[test]
+fn three_agents_converge_agree_and_finish_done() {
+    let t0 = Instant::now();
+    let (s, mut peers) = three(t0);
+    let end = run_to_end(&mut peers, t0, Duration::from_secs(10));
+    let digest = peers[0].node.cbba().digest();
+    for p in &peers {
+        assert_eq!(p.finish, Some(AgentStatus::Done));
+        assert_eq!(p.node.cbba().digest(), digest, "agreement");
+        assert!(p.node.converged() && p.node.done());
+        let agreed = p.node.agreed_after_s().expect("agreement time");
+        assert!(agreed >= 1.0, "not before the quiet period: {agreed}");
+        assert!(agreed <= (end - t0).as_secs_f64());
+        assert!(p.node.unreachable().is_empty() && p.node.dead().is_empty());
+    }
+    assert_eq!(peers[0].bundle_names(&s), ["near-a"]);
+    assert_eq!(peers[1].bundle_names(&s), ["near-b"]);
+    assert_eq!(peers[2].bundle_names(&s), ["near-c"]);
+}
+
+#[test]
+fn not_converged_while_a_neighbour_is_bidding() {
+    let t0 = Instant::now();
+    let s = scenario();
+    let mut peers: Vec<Peer> = (0..2).map(|i| Peer::new(&s, i, t0)).collect();
+    let mut c = Peer::new(&s, 2, t0);
+    for p in &mut peers {
+        p.start(t0);
+    }
+    c.start(t0);
+    // c's planner is slow: it publishes bidding heartbeats for 20 s
+    // (longer than split_after) and never finishes a build.
+    let mut now = t0;
+    for _ in 0..200 {
+        now += ms(100);
+        c.tick(now);
+        for p in &mut peers {
+            p.hear(c.last(), now);
+        }
+        exchange(&mut peers, now);
+    }
+    for p in &peers {
+        assert!(!p.node.converged(), "converged while c still bids");
+        assert!(p.finish.is_none());
+        assert!(
+            p.node.unreachable().is_empty(),
+            "a slow planner that publishes is not unreachable"
+        );
+    }
+    // Then c finishes its build and everyone ends done.
+    c.finish_build(now);
+    let mut all = vec![peers.remove(0), peers.remove(0), c];
+    run_to_end(&mut all, now, Duration::from_secs(10));
+    for p in &all {
+        assert_eq!(p.finish, Some(AgentStatus::Done));
+        assert!(p.node.first_bundle_s().is_some());
+    }
+    assert_eq!(all[2].node.first_bundle_s(), Some(20.0));
+}
+
+#[test]
+fn linger_waits_for_peers_to_report_done_then_finishes() {
+    let t0 = Instant::now();
+    let (_s, mut peers) = three(t0);
+    // Run until agent 0 is done, then let it alone (nobody hears it, it hears nobody).
+    let mut now = t0;
+    while !peers[0].node.done() {
+        now += ms(100);
+        exchange(&mut peers, now);
+    }
+    if peers[0].finish.is_none() {
+        let at = now;
+        while peers[0].finish.is_none() {
+            now += ms(100);
+            peers[0].tick(now);
+            assert!(now - at <= LINGER + ms(100), "linger overran");
+        }
+    }
+    assert_eq!(peers[0].finish, Some(AgentStatus::Done));
+    assert!(peers[0].last().gossip[0].done, "the last message says done");
+}
+
+#[test]
+fn token_gone_mid_auction_is_dead_and_its_tasks_are_reauctioned() {
+    let t0 = Instant::now();
+    let (s, mut peers) = three(t0);
+    let mut now = t0 + ms(100);
+    exchange(&mut peers, now);
+    now += ms(100);
+    exchange(&mut peers, now);
+    // Agent 2 holds near-c in everyone's view; then its token goes.
+    assert_eq!(peers[0].node.cbba().z()[2], Some(2));
+    let c = peers.pop().expect("c");
+    drop(c);
+    for p in &mut peers {
+        p.alive(2, false, now);
+        assert_eq!(p.node.dead(), vec![2]);
+        assert_eq!(p.node.cbba().z()[2], None, "its task is released");
+    }
+    run_to_end(&mut peers, now, Duration::from_secs(10));
+    let held: Vec<String> = peers.iter().flat_map(|p| p.bundle_names(&s)).collect();
+    assert!(
+        held.contains(&"near-c".to_string()),
+        "re-auctioned: {held:?}"
+    );
+    for p in &peers {
+        assert_eq!(p.finish, Some(AgentStatus::Done));
+    }
+}
+
+#[test]
+fn token_gone_after_agreeing_is_finished_not_dead() {
+    let t0 = Instant::now();
+    let (_s, mut peers) = three(t0);
+    let mut now = t0;
+    while !peers.iter().all(|p| p.node.converged()) {
+        now += ms(100);
+        exchange(&mut peers, now);
+    }
+    now += ms(100);
+    exchange(&mut peers, now); // gossip of everyone's convergence
+    peers[0].alive(2, false, now);
+    assert_eq!(peers[0].node.finished_peers(), vec![2]);
+    assert!(peers[0].node.dead().is_empty());
+    assert_eq!(peers[0].node.cbba().z()[2], Some(2), "its task stays won");
+}
+
+#[test]
+fn token_back_is_a_restart_and_the_peer_rejoins() {
+    let t0 = Instant::now();
+    let s = scenario();
+    let (_, mut peers) = three(t0);
+    let mut now = t0 + ms(100);
+    exchange(&mut peers, now);
+    now += ms(100);
+    exchange(&mut peers, now);
+    peers[0].alive(2, false, now);
+    assert_eq!(peers[0].node.dead(), vec![2]);
+    // A new incarnation of agent 2: counters from a later unix time.
+    now += ms(500);
+    let mut c = Peer::incarnation(&s, 2, now, UNIX0 + 10_000);
+    c.start(now);
+    peers[0].alive(2, true, now);
+    assert!(peers[0].node.dead().is_empty(), "token back: alive");
+    assert_eq!(peers[0].node.restarted(), vec![2]);
+    peers[2] = c;
+    run_to_end(&mut peers, now, Duration::from_secs(10));
+    for p in &peers {
+        assert_eq!(p.finish, Some(AgentStatus::Done));
+    }
+}
+
+#[test]
+fn messages_above_the_vanishing_time_revive_a_peer_late_messages_do_not() {
+    let t0 = Instant::now();
+    let (s, mut peers) = three(t0);
+    let now = t0 + ms(100);
+    exchange(&mut peers, now);
+    let old = peers[2].last().clone();
+    peers[0].alive(2, false, now);
+    assert_eq!(peers[0].node.dead(), vec![2]);
+    // A late message of the old incarnation: still dead.
+    let mut late = old.clone();
+    late.cbba.counter += 1;
+    late.cbba.s[2] = late.cbba.counter;
+    late.gossip[2].counter = late.cbba.counter;
+    peers[0].hear(&late, now + ms(10));
+    assert_eq!(peers[0].node.dead(), vec![2]);
+    // A message counted above the vanishing time: a restart.
+    let mut c = Peer::incarnation(&s, 2, now, UNIX0 + 60_000);
+    c.start(now);
+    peers[0].hear(c.last(), now + ms(20));
+    assert!(peers[0].node.dead().is_empty());
+    assert_eq!(peers[0].node.restarted(), vec![2]);
+}
+
+#[test]
+fn silence_for_split_after_is_unreachable_and_ends_split() {
+    let t0 = Instant::now();
+    let (_s, mut peers) = three(t0);
+    let c = peers.pop().expect("c");
+    // Agent 2 is never heard (a partition from the start).
+    let mut now = t0;
+    let mut unreachable_at = None;
+    while peers.iter().any(|p| p.finish.is_none()) {
+        now += ms(100);
+        assert!(now - t0 < Duration::from_secs(20), "no end");
+        exchange(&mut peers, now);
+        if unreachable_at.is_none() && !peers[0].node.unreachable().is_empty() {
+            unreachable_at = Some(now - t0);
+        }
+    }
+    let at = unreachable_at.expect("declared unreachable");
+    assert!(
+        at >= SPLIT && at < SPLIT + ms(200),
+        "counted from the start for a peer never heard: {at:?}"
+    );
+    for p in &peers {
+        assert_eq!(p.finish, Some(AgentStatus::Split));
+        assert_eq!(p.node.unreachable(), vec![2]);
+    }
+    drop(c);
+}
+
+#[test]
+fn split_after_counts_from_the_last_message_heard_and_hearing_again_undoes_it() {
+    let t0 = Instant::now();
+    let (_s, mut peers) = three(t0);
+    let mut c = peers.pop().expect("c");
+    // c is a slow planner heard for 5 s (bidding heartbeats), then silent.
+    let mut now = t0;
+    let mut declared = None;
+    while declared.is_none() {
+        now += ms(100);
+        assert!(now - t0 < Duration::from_secs(20), "never unreachable");
+        if now - t0 <= Duration::from_secs(5) {
+            c.tick(now);
+            for p in &mut peers {
+                p.hear(c.last(), now);
+            }
+        }
+        exchange(&mut peers, now);
+        if peers[0].node.unreachable() == vec![2] {
+            declared = Some(now - t0);
+        }
+    }
+    let at = declared.expect("declared");
+    assert!(
+        at >= Duration::from_secs(5) + SPLIT && at < Duration::from_secs(5) + SPLIT + ms(200),
+        "unreachable {at:?} after the start: not {SPLIT:?} after its last message at 5 s"
+    );
+    // Hearing it again undoes that.
+    c.tick(now);
+    peers[0].hear(c.last(), now);
+    assert!(
+        peers[0].node.unreachable().is_empty(),
+        "heard again: reachable"
+    );
+}
+
+#[test]
+fn token_gone_while_unheard_is_unreachable_not_dead() {
+    let t0 = Instant::now();
+    let (_s, mut peers) = three(t0);
+    // Never heard from agent 2, then its token goes: the far side finishing.
+    peers[0].alive(2, true, t0);
+    peers[0].alive(2, false, t0 + ms(500));
+    assert_eq!(peers[0].node.unreachable(), vec![2]);
+    assert!(peers[0].node.dead().is_empty());
+}
+
+#[test]
+fn bad_foreign_and_non_neighbour_messages_are_counted_and_dropped() {
+    let t0 = Instant::now();
+    let (_s, mut peers) = three(t0);
+    let before = peers[0].node.cbba().clone().digest();
+    let a = peers[0].node.step(
+        Event::State {
+            src: 1,
+            bytes: vec![1, 2, 3],
+        },
+        t0,
+    );
+    assert!(a.is_empty(), "garbage causes nothing");
+    let mut foreign = peers[1].last().clone();
+    foreign.mission_hash ^= 1;
+    peers[0].hear(&foreign, t0);
+    assert_eq!(peers[0].node.counters().rejected, 2);
+    assert_eq!(peers[0].node.cbba().digest(), before);
+    assert!(!peers[0].node.admit(7), "unknown id");
+    assert!(!peers[0].node.admit(0), "our own id");
+    assert_eq!(peers[0].node.counters().rejected, 4);
+    assert!(peers[0].node.admit(1));
+
+    // A line topology: 0 - 1 - 2, so 0 ignores 2.
+    let text = SCENARIO.replace("quiet_ms = 1000", "quiet_ms = 1000\ntopology = \"line\"");
+    let s = Scenario::from_toml(&text, "line.toml").expect("scenario");
+    let mut p = Peer::new(&s, 0, t0);
+    assert!(!p.node.admit(2));
+    assert_eq!(p.node.counters().ignored, 1);
+    assert!(p.node.admit(1));
+    p.start(t0);
+}
+
+#[test]
+fn stop_abandons_the_build_publishes_and_finishes() {
+    let t0 = Instant::now();
+    let s = scenario();
+    let mut p = Peer::new(&s, 0, t0);
+    p.start(t0);
+    let gen = p.build.as_ref().map(|b| b.0).expect("building");
+    let a = p.node.stop(AgentStatus::Interrupted);
+    p.take(a);
+    assert_eq!(p.abandons, vec![gen]);
+    assert_eq!(p.finish, Some(AgentStatus::Interrupted));
+    assert_eq!(p.sent.len(), 2, "a last publication");
+    // Nothing happens after the end.
+    assert!(p.node.tick(t0 + ms(100)).is_empty());
+    assert_eq!(p.node.finished_with(), Some(AgentStatus::Interrupted));
+}
+
+#[test]
+fn quiet_period_end_is_a_wake_up_time() {
+    let t0 = Instant::now();
+    let s = scenario();
+    let mut p = Peer::new(&s, 0, t0);
+    p.start(t0);
+    assert_eq!(p.node.wake_at(t0), None, "no wake-up while bidding");
+    p.finish_build(t0 + ms(50));
+    assert_eq!(p.node.wake_at(t0 + ms(60)), Some(t0 + ms(1050)));
+    assert_eq!(p.node.wake_at(t0 + ms(1100)), None, "not in the past");
+    let _ = p.scorer.stats();
+}

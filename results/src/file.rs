@@ -1,0 +1,36 @@
+//! Result files: written atomically, read with a message naming the file.
+
+use crate::{AgentResult, Result, ResultsError};
+use std::path::{Path, PathBuf};
+
+/// `<out>/agent-<id>.json`.
+pub fn result_path(out: &Path, id: usize) -> PathBuf {
+    out.join(format!("agent-{id}.json"))
+}
+
+/// Writes `<out>/agent-<id>.json` via a temporary file and a rename, so
+/// readers never see half a file.
+pub fn write_result(out: &Path, id: usize, result: &AgentResult) -> Result<()> {
+    let path = result_path(out, id);
+    let tmp = out.join(format!(".agent-{id}.json.tmp"));
+    let io = |source| ResultsError::Io {
+        path: path.clone(),
+        source,
+    };
+    let json = serde_json::to_vec_pretty(result).map_err(|e| io(std::io::Error::other(e)))?;
+    std::fs::write(&tmp, json)
+        .and_then(|()| std::fs::rename(&tmp, &path))
+        .map_err(io)
+}
+
+/// Reads and parses one result file.
+pub fn read_result(path: &Path) -> Result<AgentResult> {
+    let text = std::fs::read_to_string(path).map_err(|source| ResultsError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    serde_json::from_str(&text).map_err(|e| ResultsError::Parse {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })
+}

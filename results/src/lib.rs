@@ -1,0 +1,16 @@
+//! What a `cbba-agent` process reports, as plain data: the result file
+//! `<out>/agent-<id>.json` ([`AgentResult`]), how to write and read it, and
+//! the free-port finder every local mission runner uses.
+//!
+//! This crate has no zenoh, solver or tokio inside, so the mission report
+//! (`cbba-report`) and the scripts' helpers build without them.
+
+mod error;
+mod file;
+mod ports;
+mod types;
+
+pub use error::{Result, ResultsError};
+pub use file::{read_result, result_path, write_result};
+pub use ports::{free_ports, listen_port_range};
+pub use types::{AgentResult, AgentStatus, Counters, LegResult, TaskView};
