@@ -186,9 +186,62 @@ fn along_unit(s: Street, dir: f64) -> [f64; 3] {
 pub fn draw(cfg: &GenConfig) -> City {
     let grid = Grid::new(cfg.blocks);
     let top = HEIGHTS[HEIGHTS.len() - 1] + AIR_ABOVE;
-    let streets = grid.streets();
+    let (blocks, obstacles) = draw_blocks(cfg, &grid, top);
+    let (agents, cap_base) = draw_agents(cfg, &grid);
+    let cap_max = agents.iter().filter_map(|a| a.capacity).max().unwrap_or(1) as f64;
+    let v_min = agents
+        .iter()
+        .filter_map(|a| a.max_speed)
+        .fold(f64::INFINITY, f64::min);
+    // Long enough for the fullest bundle of half-diagonal legs at the
+    // slowest speed, in whole tens of seconds.
+    let diag = grid.size[0].hypot(grid.size[1]);
+    let horizon = ((0.5 * (cap_max + 1.0) * diag / v_min / 10.0).ceil() * 10.0).clamp(60.0, 600.0);
+    let moving_obstacles = draw_traffic(cfg, &grid, horizon);
+    let (tasks, kinds) = draw_tasks(cfg, &grid, &blocks, horizon);
+    let name = cfg
+        .name
+        .clone()
+        .unwrap_or_else(|| format!("city-{}x{}-s{}", cfg.agents, cfg.tasks, cfg.seed));
+    let file = ScenarioFile {
+        mission: Mission {
+            name,
+            horizon,
+            seed: cfg.seed,
+        },
+        world: World {
+            min: [0.0, 0.0, 0.0],
+            max: [grid.size[0], grid.size[1], top],
+            obstacles,
+            moving_obstacles,
+        },
+        agent_defaults: AgentDefaults {
+            max_speed: SPEEDS[1],
+            capacity: cap_base,
+            radius: RADII[0],
+        },
+        agents,
+        tasks,
+        planner: Planner::default(),
+        comms: Comms {
+            topology: cfg.topology.clone(),
+            base_port: cfg.base_port,
+            ..Comms::default()
+        },
+        netem: None,
+    };
+    City {
+        file,
+        kinds,
+        cols: grid.cols,
+        rows: grid.rows,
+        blocks,
+    }
+}
 
-    // Blocks: which are parks and no-fly, heights of the rest.
+/// Which blocks are parks and no-fly columns, the heights of the rest,
+/// and their boxes (stream 1).
+fn draw_blocks(cfg: &GenConfig, grid: &Grid, top: f64) -> (Vec<BlockUse>, Vec<StaticObstacle>) {
     let mut rng = stream(cfg.seed, 1);
     let n = cfg.blocks;
     let n_nofly = if n >= 4 { (n / 12).max(1) } else { 0 };
@@ -224,34 +277,39 @@ pub fn draw(cfg: &GenConfig) -> City {
             BlockUse::Park => {}
         }
     }
+    (blocks, obstacles)
+}
 
-    // Agents: speed, radius and capacity differ; capacities sum to >= tasks.
+/// A random point in a random street, `z` drawn by the caller's range in
+/// half metres, at least 2 m from the kerbs and the world's ends.
+fn street_point(rng: &mut ChaCha8Rng, grid: &Grid, half_metres: (i32, i32)) -> [f64; 3] {
+    let streets = grid.streets();
+    let s = streets[rng.gen_range(0..streets.len())];
+    let len = grid.length(s);
+    let along = r1(rng.gen_range(2.0..len - 2.0));
+    let across = r1(rng.gen_range(-(STREET / 2.0 - 2.0)..STREET / 2.0 - 2.0));
+    let z = (rng.gen_range(half_metres.0..=half_metres.1) as f64) / 2.0;
+    grid.point(s, along, across, z)
+}
+
+/// Agents (speed, radius, start: stream 2; capacity: stream 5, so the team
+/// stays put when only the task count changes) and the default capacity.
+fn draw_agents(cfg: &GenConfig, grid: &Grid) -> (Vec<AgentSpec>, i64) {
     let mut rng = stream(cfg.seed, 2);
-    let cap_base = cfg.tasks.div_ceil(cfg.agents).max(1) as i64;
-    let mut agents = Vec::with_capacity(cfg.agents);
-    let mut caps = Vec::with_capacity(cfg.agents);
-    let mut starts: Vec<[f64; 3]> = Vec::new();
+    let mut agents: Vec<AgentSpec> = Vec::with_capacity(cfg.agents);
     for i in 0..cfg.agents {
         let speed = SPEEDS[rng.gen_range(0..SPEEDS.len())];
         let radius = RADII[rng.gen_range(0..RADII.len())];
-        let lo = if cap_base >= 2 { -1 } else { 0 };
-        caps.push(cap_base + rng.gen_range(lo..=1));
-        // A street point at least 5 m from the other starts (a bounded
-        // number of tries; the streets have room for thousands).
-        let mut p = [0.0; 3];
+        // A street point at 8-14 m, at least 5 m from the other starts (a
+        // bounded number of tries; the streets have room for thousands).
+        let mut p = street_point(&mut rng, grid, (16, 28));
         for _ in 0..1000 {
-            let s = streets[rng.gen_range(0..streets.len())];
-            let len = grid.length(s);
-            let along = r1(rng.gen_range(2.0..len - 2.0));
-            let across = r1(rng.gen_range(-(STREET / 2.0 - 2.0)..STREET / 2.0 - 2.0));
-            let z = (rng.gen_range(16..=28) as f64) / 2.0;
-            p = grid.point(s, along, across, z);
             let d2 = |q: &[f64; 3]| (0..3).map(|k| (p[k] - q[k]).powi(2)).sum::<f64>();
-            if starts.iter().all(|q| d2(q) >= 25.0) {
+            if agents.iter().all(|a| d2(&a.start) >= 25.0) {
                 break;
             }
+            p = street_point(&mut rng, grid, (16, 28));
         }
-        starts.push(p);
         agents.push(AgentSpec {
             name: format!("uav-{i:02}"),
             start: p,
@@ -260,6 +318,12 @@ pub fn draw(cfg: &GenConfig) -> City {
             radius: Some(radius),
         });
     }
+    let mut rng = stream(cfg.seed, 5);
+    let cap_base = cfg.tasks.div_ceil(cfg.agents).max(1) as i64;
+    let lo = if cap_base >= 2 { -1 } else { 0 };
+    let mut caps: Vec<i64> = (0..cfg.agents)
+        .map(|_| cap_base + rng.gen_range(lo..=1))
+        .collect();
     // Top up the smallest capacities until the team can hold every task
     // with 20 % to spare, so a few full or slow bundles strand no task.
     let room = (cfg.tasks as i64 * 6 + 4) / 5;
@@ -271,24 +335,17 @@ pub fn draw(cfg: &GenConfig) -> City {
             .expect("at least one agent");
         caps[i] += 1;
     }
-    for (a, c) in agents.iter_mut().zip(&caps) {
-        a.capacity = Some(*c);
+    for (a, c) in agents.iter_mut().zip(caps) {
+        a.capacity = Some(c);
     }
-    let cap_max = *caps.iter().max().expect("at least one agent") as f64;
-    let v_min = agents
-        .iter()
-        .filter_map(|a| a.max_speed)
-        .fold(f64::INFINITY, f64::min);
-    // Long enough for the fullest bundle of half-diagonal legs at the
-    // slowest speed, in whole tens of seconds.
-    let diag = grid.size[0].hypot(grid.size[1]);
-    let horizon = ((0.5 * (cap_max + 1.0) * diag / v_min / 10.0).ceil() * 10.0).clamp(60.0, 600.0);
-    // Any feasible path costs less than this (time <= horizon, plus the
-    // distance and smoothness terms), so every reachable task is worth a bid.
-    let reward_base = (2.0 * horizon / 10.0).ceil() * 10.0;
+    (agents, cap_base)
+}
 
-    // Street traffic: boxes driving the whole street in a lane.
+/// Street traffic: boxes driving one pass of a street in their lane, inside
+/// the world for their whole lifetime (stream 3).
+fn draw_traffic(cfg: &GenConfig, grid: &Grid, horizon: f64) -> Vec<MovingObstacle> {
     let mut rng = stream(cfg.seed, 3);
+    let streets = grid.streets();
     let margin = 1.0;
     let mut moving_obstacles = Vec::with_capacity(cfg.moving_obstacles);
     for k in 0..cfg.moving_obstacles {
@@ -326,9 +383,21 @@ pub fn draw(cfg: &GenConfig) -> City {
             end: Some(end),
         });
     }
+    moving_obstacles
+}
 
-    // Tasks: rooftop, street and vehicle rendezvous.
+/// Rooftop, street and vehicle-rendezvous tasks with their kinds (stream 4).
+fn draw_tasks(
+    cfg: &GenConfig,
+    grid: &Grid,
+    blocks: &[BlockUse],
+    horizon: f64,
+) -> (Vec<Task>, Vec<TaskKind>) {
     let mut rng = stream(cfg.seed, 4);
+    let streets = grid.streets();
+    // Any feasible path costs less than this (time <= horizon, plus the
+    // distance and smoothness terms), so every reachable task is worth a bid.
+    let reward_base = (2.0 * horizon / 10.0).ceil() * 10.0;
     let roofs: Vec<(usize, f64)> = blocks
         .iter()
         .enumerate()
@@ -377,14 +446,9 @@ pub fn draw(cfg: &GenConfig) -> City {
         kinds.push(TaskKind::Rooftop);
     }
     for k in 0..n_street {
-        let s = streets[rng.gen_range(0..streets.len())];
-        let len = grid.length(s);
-        let along = r1(rng.gen_range(2.0..len - 2.0));
-        let across = r1(rng.gen_range(-(STREET / 2.0 - 2.0)..STREET / 2.0 - 2.0));
-        let z = (rng.gen_range(4..=24) as f64) / 2.0;
         tasks.push(Task {
             name: format!("street-{}", k + 1),
-            position: grid.point(s, along, across, z),
+            position: street_point(&mut rng, grid, (4, 24)),
             velocity: [0.0; 3],
             window: window(&mut rng),
             reward: reward(&mut rng),
@@ -417,43 +481,5 @@ pub fn draw(cfg: &GenConfig) -> City {
         });
         kinds.push(TaskKind::Vehicle);
     }
-
-    let name = cfg
-        .name
-        .clone()
-        .unwrap_or_else(|| format!("city-{}x{}-s{}", cfg.agents, cfg.tasks, cfg.seed));
-    let file = ScenarioFile {
-        mission: Mission {
-            name,
-            horizon,
-            seed: cfg.seed,
-        },
-        world: World {
-            min: [0.0, 0.0, 0.0],
-            max: [grid.size[0], grid.size[1], top],
-            obstacles,
-            moving_obstacles,
-        },
-        agent_defaults: AgentDefaults {
-            max_speed: SPEEDS[1],
-            capacity: cap_base,
-            radius: RADII[0],
-        },
-        agents,
-        tasks,
-        planner: Planner::default(),
-        comms: Comms {
-            topology: cfg.topology.clone(),
-            base_port: cfg.base_port,
-            ..Comms::default()
-        },
-        netem: None,
-    };
-    City {
-        file,
-        kinds,
-        cols: grid.cols,
-        rows: grid.rows,
-        blocks,
-    }
+    (tasks, kinds)
 }

@@ -227,12 +227,21 @@ fn same_arguments_same_bytes_other_seeds_other_cities() {
 }
 
 #[test]
-fn more_tasks_keep_the_same_city_agents_and_traffic() {
+fn more_tasks_keep_the_same_blocks_and_team() {
+    let team = |c: &scengen::City| {
+        let a = c.file.agents.iter();
+        a.map(|a| (a.start, a.max_speed, a.radius)).collect::<Vec<_>>()
+    };
     let a = draw(&cfg(5, 10, 7, 16, 3));
-    let b = draw(&cfg(5, 11, 7, 16, 3));
-    assert_eq!(a.file.world, b.file.world);
-    let starts = |c: &scengen::City| c.file.agents.iter().map(|a| a.start).collect::<Vec<_>>();
-    assert_eq!(starts(&a), starts(&b));
+    // 10 -> 40 tasks changes the capacities and the horizon, not the team.
+    let b = draw(&cfg(5, 40, 7, 16, 3));
+    assert_eq!(a.file.world.obstacles, b.file.world.obstacles);
+    assert_eq!(team(&a), team(&b));
+    assert_ne!(a.file.mission.horizon, b.file.mission.horizon);
+    // More agents: the same blocks, the first agents unchanged.
+    let c = draw(&cfg(8, 10, 7, 16, 3));
+    assert_eq!(a.file.world.obstacles, c.file.world.obstacles);
+    assert_eq!(team(&a)[..], team(&c)[..5]);
 }
 
 #[test]
