@@ -230,7 +230,8 @@ fn same_arguments_same_bytes_other_seeds_other_cities() {
 fn more_tasks_keep_the_same_blocks_and_team() {
     let team = |c: &scengen::City| {
         let a = c.file.agents.iter();
-        a.map(|a| (a.start, a.max_speed, a.radius)).collect::<Vec<_>>()
+        a.map(|a| (a.start, a.max_speed, a.radius))
+            .collect::<Vec<_>>()
     };
     let a = draw(&cfg(5, 10, 7, 16, 3));
     // 10 -> 40 tasks changes the capacities and the horizon, not the team.
