@@ -5,7 +5,7 @@
 #   scripts/converge-bench.sh [CONFIG] [RUNS] [-- extra cbba-agent args, e.g. --netem loss=0.3]
 #
 # Default CONFIG configs/paper-exp2.toml, RUNS 5. Prints each run and the median.
-# Needs a release build: cargo build -p agent --release.
+# Needs the release build of the test suite: cargo test --workspace --release --no-run.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 config="${1:-$root/configs/paper-exp2.toml}"
@@ -14,7 +14,7 @@ shift $(( $# > 2 ? 2 : $# )) || true
 [[ "${1:-}" == "--" ]] && shift
 extra=("$@")
 bin="$root/target/release/cbba-agent"
-[[ -x "$bin" ]] || { echo "build first: cargo build -p agent --release" >&2; exit 2; }
+[[ -x "$bin" ]] || { echo "build first: cargo test --workspace --release --no-run" >&2; exit 2; }
 n=$(python3 -c "import tomllib,sys;print(len(tomllib.load(open(sys.argv[1],'rb'))['agents']))" "$config")
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT

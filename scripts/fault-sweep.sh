@@ -73,8 +73,9 @@ TARGET="${CARGO_TARGET_DIR:-$ROOT/target}"
 [[ "$TARGET" = /* ]] || TARGET="$ROOT/$TARGET"
 REPORT="$TARGET/release/cbba-report"
 if [ "$BUILD" = 1 ]; then
-    (cd "$ROOT" && "${CARGO:-cargo}" build --release --quiet -p agent -p report) \
-        || { echo "fault-sweep.sh: cargo build --release failed" >&2; exit 1; }
+    # shellcheck source=lib/build.sh
+    . "$ROOT/scripts/lib/build.sh"
+    build_release "$ROOT" "$TARGET" fault-sweep || exit 1
 fi
 [ -x "$REPORT" ] || die "$REPORT: not built (run without --no-build)"
 INFO="$("$REPORT" info --config "$CONFIG")" || exit 2

@@ -28,7 +28,10 @@ and writes SVG pictures into DIR.
   --timeout S        agents give up after S seconds without agreement
                      [default: 300; ST-GCS planning can take minutes];
                      the runner stops everything S+30 s in.
-  --no-build         use the binaries in the target dir as they are
+  --no-build         use the binaries in the target dir as they are (otherwise
+                     `cargo test --workspace --release --no-run` first: the
+                     very build `cargo test --workspace --release` makes, so
+                     after the test suite nothing is compiled here)
   --no-pictures      skip the SVGs
   --quiet            no progress lines
   --agents-args ...  everything after this goes to every cbba-agent verbatim
@@ -36,16 +39,17 @@ and writes SVG pictures into DIR.
                      --listen, --connect, --out, --netem: the runner sets them)
 
 Ports: the runner asks `cbba-report free-ports N` for N distinct free ports
-(bound to port 0 together, then released) and gives agent i
+(below the ephemeral range, probed together, then released) and gives agent i
 `--listen tcp/127.0.0.1:P_i` and `--connect tcp/127.0.0.1:P_j` for every
 other j, so two runs at once do not collide (the scenario's base_port is not
 used). A port taken by another process in the instant between is reported by
 that agent as a zenoh error.
 
-Progress: every half second one line per change: each agent is `starting`
-(no log yet), `bidding` (running), `agreed` (its log says every agent
-converged on its digest), `done` (exited 0 with its result file), `exit N`
-(exited without one, or with code N), or `KILLED`.
+Progress: every half second one line per change: each agent is `running`,
+then the status in its result file (`done`, `split`, `timeout`,
+`interrupted`; with `(exit N)` when the exit code is not 0), `exit N` (no
+result file), or `KILLED`. Logs are never read: what the report says comes
+from the agents' result files.
 
 Exit status: 0 iff every agent not killed finished (status done), all
 survivors agree, the assignment is conflict-free and complete (a killed
@@ -104,11 +108,9 @@ TARGET="${CARGO_TARGET_DIR:-$ROOT/target}"
 [[ "$TARGET" = /* ]] || TARGET="$ROOT/$TARGET"
 BIN="$TARGET/release"
 if [ "$BUILD" = 1 ]; then
-    # Cargo does nothing when the binaries are up to date.
-    if ! (cd "$ROOT" && "${CARGO:-cargo}" build --release --quiet -p agent -p report); then
-        echo "run-mission.sh: cargo build --release failed" >&2
-        exit 1
-    fi
+    # shellcheck source=lib/build.sh
+    . "$ROOT/scripts/lib/build.sh"
+    build_release "$ROOT" "$TARGET" run-mission || exit 1
 fi
 AGENT="$BIN/cbba-agent"
 REPORT="$BIN/cbba-report"
@@ -208,21 +210,17 @@ for id in "${!KILL_AT[@]}"; do
     KILLERS+=($!)
 done
 
-agent_label() { # id -> progress word
-    local i=$1 log="$OUT/agent-$1.log"
+agent_label() { # id -> progress word (from the process and its result file)
+    local i=$1 res="$OUT/agent-$1.json" st
     case "${STATE[$i]}" in
-        killed) echo "KILLED"; return ;;
+        killed) echo "KILLED" ;;
         exited)
-            if [ "${CODE[$i]}" = 0 ] && [ -f "$OUT/agent-$i.json" ]; then echo "done"; else echo "exit ${CODE[$i]}"; fi
-            return ;;
-    esac
-    if [ ! -s "$log" ]; then echo "starting"; return; fi
-    # The last of "converged" / "resuming" decides.
-    local last
-    last="$(grep -E 'every agent converged on our digest|state changed after agreement' "$log" 2>/dev/null | tail -n 1)"
-    case "$last" in
-        *"every agent converged"*) echo "agreed" ;;
-        *) echo "bidding" ;;
+            st=""
+            [ -f "$res" ] && st="$(sed -n 's/^  "status": "\([a-z_]*\)",$/\1/p' "$res")"
+            if [ -z "$st" ]; then echo "exit ${CODE[$i]}"
+            elif [ "${CODE[$i]}" = 0 ]; then echo "$st"
+            else echo "$st (exit ${CODE[$i]})"; fi ;;
+        *) echo "running" ;;
     esac
 }
 

@@ -1,4 +1,4 @@
-//! Network emulation for cbba-stgcs agents (DESIGN.md §7), applied on
+//! Network emulation for cbba-stgcs agents (docs/DESIGN.md §7), applied on
 //! receive, per directed link `src → dst`.
 //!
 //! ## Model

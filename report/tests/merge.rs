@@ -205,7 +205,7 @@ fn agreeing_run_is_ok_and_verified() {
     assert!(sum.reason().is_none());
     let sep = sum.separation.clone().expect("three agents");
     assert!(sep.ok && sep.min_distance_m > 1.0);
-    // summary.json round-trips with the DESIGN §8 field names.
+    // summary.json round-trips with the docs/DESIGN.md §8 field names.
     let v = serde_json::to_value(&sum).unwrap();
     for k in [
         "mission",
