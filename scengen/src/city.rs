@@ -52,8 +52,11 @@ pub enum TaskKind {
 /// What one block holds.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum BlockUse {
+    /// A building over the whole block, this tall (m).
     Building(f64),
+    /// Open ground: nothing on it.
     Park,
+    /// A no-fly column from the ground to the top of the world.
     NoFly,
 }
 
@@ -64,8 +67,9 @@ pub struct City {
     pub file: ScenarioFile,
     /// Kind of each task, in file order.
     pub kinds: Vec<TaskKind>,
-    /// Block columns and rows of the grid.
+    /// Block columns of the grid (blocks in a row).
     pub cols: usize,
+    /// Block rows of the grid (the last may be short).
     pub rows: usize,
     /// Use of each block, row-major.
     pub blocks: Vec<BlockUse>,
@@ -90,13 +94,19 @@ fn stream(seed: u64, k: u64) -> ChaCha8Rng {
 /// A street centre line: `vertical` streets run along y at x = `at`.
 #[derive(Debug, Clone, Copy)]
 struct Street {
+    /// Runs along y (else along x).
     vertical: bool,
+    /// Its centre line's x (vertical) or y coordinate.
     at: f64,
 }
 
+/// The block grid's shape.
 struct Grid {
+    /// Blocks per row.
     cols: usize,
+    /// Rows of blocks.
     rows: usize,
+    /// World extent in x and y (m).
     size: [f64; 2],
 }
 

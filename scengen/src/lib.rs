@@ -9,9 +9,10 @@
 //! Valid by construction, and checked: [`generate`] writes the file through
 //! serde/toml, loads it back through `scenario`'s validation, asks the
 //! ST-GCS planner whether each task is reachable from some agent's start
-//! ([`check_reachability`]), drops the tasks no agent reaches (with a note, also written
-//! in the file's header), and validates the final text again. Same
-//! arguments, same bytes.
+//! ([`check_reachability`]), drops the tasks no agent reaches (with a
+//! note, also written in the file's header), and validates the final text
+//! again. Same arguments, same bytes. Layout, defaults and decisions:
+//! `docs/scenario-generator.md`.
 
 mod city;
 mod emit;
@@ -32,8 +33,11 @@ pub enum Error {
     /// A generator setting out of range (the user's input): exit 2.
     #[error("{flag} {value}: {message}")]
     Config {
+        /// The command-line flag, e.g. `--agents`.
         flag: &'static str,
+        /// The value given, as typed.
         value: String,
+        /// What is wrong with it.
         message: String,
     },
     /// The planner refused the world or settings.
