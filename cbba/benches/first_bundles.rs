@@ -1,7 +1,6 @@
-//! First bundles with ST-GCS bids, five ways in the same run: the full
-//! search (every candidate solved: the baseline), exact bid pruning with
-//! batches of 1 and 2 candidates on one thread, and with parallel leg solves
-//! on two threads (batches of 2 and 4). Every mode
+//! First bundles with ST-GCS bids, three ways in the same run: the full
+//! search (every candidate solved: the baseline), exact bid pruning on one
+//! thread, and pruning with legs solved ahead on two threads. Every mode
 //! starts from cold leg caches; the bench checks that all modes build the
 //! same bundles and bids (bit for bit) and prints medians and counters.
 //! Then the whole paper-exp2 allocation on the sim network, the
@@ -53,20 +52,14 @@ fn graphs(s: &scenario::Scenario) -> Vec<Arc<stgcs::WorldGraph>> {
         .collect()
 }
 
-const fn mode(pruning: bool, threads: usize, batch: usize) -> BundleSettings {
-    BundleSettings {
-        pruning,
-        threads,
-        batch,
-    }
+const fn mode(pruning: bool, threads: usize) -> BundleSettings {
+    BundleSettings { pruning, threads }
 }
 
-const MODES: [(&str, BundleSettings); 5] = [
-    ("full search", mode(false, 1, 1)),
-    ("pruned, batch 1", mode(true, 1, 1)),
-    ("pruned, batch 2", mode(true, 1, 2)),
-    ("batch 2, 2 threads", mode(true, 2, 2)),
-    ("batch 4, 2 threads", mode(true, 2, 4)),
+const MODES: [(&str, BundleSettings); 3] = [
+    ("full search", mode(false, 1)),
+    ("pruned, 1 thread", mode(true, 1)),
+    ("pruned, 2 threads", mode(true, 2)),
 ];
 
 /// (bundle, y bits) of one agent.
@@ -140,6 +133,7 @@ fn compare_modes(label: &str, s: &scenario::Scenario, agents: usize, repeats: us
             ss.solves += s.solves;
             ss.cache_hits += s.cache_hits;
             ss.pruned += s.pruned;
+            ss.speculative += s.speculative;
         }
         let m = median(totals);
         if !mode.pruning {
@@ -150,7 +144,7 @@ fn compare_modes(label: &str, s: &scenario::Scenario, agents: usize, repeats: us
             .map(|t| median(t.clone()))
             .fold(0.0, f64::max);
         println!(
-            "  {name:<19} median {m:8.3} s (x{:.2} vs full), slowest agent {max_agent:.3} s; candidates {}, solved {}, pruned {}; leg solves {}, cache hits {}, legs rejected {}; {same}",
+            "  {name:<19} median {m:8.3} s (x{:.2} vs full), slowest agent {max_agent:.3} s; candidates {}, solved {}, pruned {}; leg solves {}, cache hits {}, legs rejected {}, solved ahead unused {}; {same}",
             baseline / m,
             bs.candidates,
             bs.solved,
@@ -158,6 +152,7 @@ fn compare_modes(label: &str, s: &scenario::Scenario, agents: usize, repeats: us
             ss.solves,
             ss.cache_hits,
             ss.pruned,
+            ss.speculative,
         );
     }
     if let Some(r) = reference {

@@ -298,6 +298,11 @@ impl CbbaAgent {
     /// The same choice as [`Self::best_exhaustive`], solving candidates
     /// best optimistic score first.
     ///
+    /// Candidates are solved one by one; with several threads, each group of
+    /// `threads` candidates that can still win is first solved ahead in
+    /// parallel ([`Scorer::prefetch`]), which changes neither the result nor
+    /// the counters.
+    ///
     /// Since the warped bid min(c, cap) never decreases with c, the
     /// reference picks the candidate of largest raw marginal score among
     /// those whose own score makes its task winnable, ties to the lowest
@@ -353,29 +358,40 @@ impl CbbaAgent {
             None => true,
             Some((c, bj, bk)) => u > c || (u == c && (j, k) < (bj, bk)),
         };
-        let (batch, threads) = (self.cfg.bundle.batch, self.cfg.bundle.threads);
+        let threads = self.cfg.bundle.threads;
         let mut best: Best = None;
         let mut solved = 0u64;
         let mut next = 0;
-        while next < order.len() {
-            let mut end = next;
-            while end < order.len() && end - next < batch && can_beat(&best, cands[order[end]]) {
-                end += 1;
+        'search: while next < order.len() {
+            if threads > 1 {
+                // The next `threads` candidates that can still win: their
+                // legs in parallel, ahead of the one-by-one search below,
+                // which then finds them cached (and counts as without).
+                let ahead: Vec<(Departure, Vec<usize>)> = order[next..]
+                    .iter()
+                    .take(threads)
+                    .take_while(|&&i| can_beat(&best, cands[i]))
+                    .map(|&i| tails[i].clone())
+                    .collect();
+                if ahead.len() > 1 {
+                    scorer.prefetch(&ahead, threads);
+                }
             }
-            if end == next {
-                break;
-            }
-            let round: Vec<(Departure, Vec<usize>)> =
-                order[next..end].iter().map(|&i| tails[i].clone()).collect();
-            let evals = scorer.evaluate_many(&round, threads);
-            debug_assert_eq!(evals.len(), round.len(), "scorer lost a path");
-            solved += round.len() as u64;
-            for (&i, t) in order[next..end].iter().zip(&evals) {
+            for _ in 0..threads {
+                let Some(&i) = order.get(next) else {
+                    break 'search;
+                };
                 let (u, j, k) = cands[i];
+                if !can_beat(&best, (u, j, k)) {
+                    break 'search;
+                }
+                next += 1;
+                solved += 1;
+                let t = scorer.evaluate_from(&tails[i].0, &tails[i].1);
                 if !t.feasible {
                     continue;
                 }
-                let c = self.marginal(step, j, k, t);
+                let c = self.marginal(step, j, k, &t);
                 debug_assert!(c <= u, "bound {u} below the score {c} of task {j} at {k}");
                 let better = match best {
                     None => true,
@@ -385,7 +401,6 @@ impl CbbaAgent {
                     best = Some((c, j, k));
                 }
             }
-            next = end;
         }
         self.stats.candidates += considered;
         self.stats.solved += solved;

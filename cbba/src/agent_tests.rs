@@ -295,7 +295,7 @@ fn config_validation() {
         bundle: Default::default(),
     })
     .is_err());
-    for (threads, batch) in [(0, 2), (257, 2), (1, 0), (1, 1025)] {
+    for threads in [0, 257] {
         let err = CbbaAgent::new(AgentConfig {
             id: 0,
             n_agents: 1,
@@ -304,12 +304,11 @@ fn config_validation() {
             bid_warping: true,
             bundle: BundleSettings {
                 threads,
-                batch,
                 ..Default::default()
             },
         })
         .unwrap_err();
-        assert!(err.to_string().contains("bundle"), "{err}");
+        assert!(err.to_string().contains("bundle threads"), "{err}");
     }
 }
 

@@ -4,6 +4,7 @@ use crate::{CbbaError, Result};
 
 /// Bundle-building search settings. Neither field changes the bundle or the
 /// bids: pruning is exact and the thread count only spreads solves.
+/// `pruning = false` is the reference search and uses one thread.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct BundleSettings {
@@ -12,16 +13,13 @@ pub struct BundleSettings {
     /// score; `false` solves every candidate in (task, index) order, the
     /// reference search. Default `true`.
     pub pruning: bool,
-    /// Threads planning the legs of one batch of candidates in parallel
-    /// (1..=256). Default 1: the process that runs several agents on one
-    /// host picks it ([`BundleSettings::threads_for`]). Results and counters
-    /// do not depend on it.
+    /// Threads planning legs (1..=256). With n > 1 the pruned search solves
+    /// the legs of the next n candidates that can still win in parallel,
+    /// ahead of deciding which it needs; bundles, bids and counters are
+    /// those of one thread (the solves ahead that were not needed show in
+    /// `ScorerStats::speculative`). Default 1: the process that runs several
+    /// agents on one host picks it ([`BundleSettings::threads_for`]).
     pub threads: usize,
-    /// Candidates solved per round of the pruned search (1..=1024): the unit
-    /// of parallel work. Fixed apart from `threads` so that the counters do
-    /// not depend on the thread count; larger batches may solve a few
-    /// candidates a one-by-one search would have pruned. Default 2.
-    pub batch: usize,
 }
 
 impl Default for BundleSettings {
@@ -29,7 +27,6 @@ impl Default for BundleSettings {
         BundleSettings {
             pruning: true,
             threads: 1,
-            batch: 2,
         }
     }
 }
@@ -40,12 +37,6 @@ impl BundleSettings {
             return Err(CbbaError::Settings(format!(
                 "bundle threads must be in 1..=256, got {}",
                 self.threads
-            )));
-        }
-        if !(1..=1024).contains(&self.batch) {
-            return Err(CbbaError::Settings(format!(
-                "bundle batch must be in 1..=1024, got {}",
-                self.batch
             )));
         }
         Ok(())

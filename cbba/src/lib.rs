@@ -30,12 +30,13 @@
 //! leg no shorter than the straight line at full speed between where the
 //! previous task can be met and where the next can, and for ST-GCS the
 //! times telescoping to the earliest possible last arrival). Candidates are
-//! solved best u first, in rounds of [`BundleSettings::batch`]; the search
-//! stops once the next u is below the best exact winnable score (or equal
-//! and later in (task, index) order). As the warped bid never decreases
-//! with c, this picks the same task, index and bid as solving everything.
-//! A round's legs are planned on up to [`BundleSettings::threads`] threads
-//! ([`Scorer::evaluate_many`]); counters and cache do not depend on it.
+//! solved best u first; the search stops once the next u is below the best
+//! exact winnable score (or equal and later in (task, index) order). As the
+//! warped bid never decreases with c, this picks the same task, index and
+//! bid as solving everything. With [`BundleSettings::threads`] = n > 1 the
+//! legs of the next n candidates that can still win are solved ahead in
+//! parallel ([`Scorer::prefetch`]); bundles, bids and counters stay those
+//! of one thread.
 //!
 //! **Consensus**: the 17-row decision table (update / reset / leave) of Choi
 //! et al. 2009, Table 1, per task, then release: a task of the bundle

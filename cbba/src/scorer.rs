@@ -56,6 +56,10 @@ pub struct ScorerStats {
     pub cache_hits: u64,
     /// Legs rejected without a solve (the straight line already cannot make it).
     pub pruned: u64,
+    /// Legs solved ahead on spare threads ([`Scorer::prefetch`]) that no
+    /// one has asked for (yet). The only counter that depends on the thread
+    /// count: solves done = `solves + speculative`.
+    pub speculative: u64,
 }
 
 /// A bid model for one agent: it knows the agent's start and the tasks,
@@ -98,6 +102,13 @@ pub trait Scorer: Send {
             .map(|(from, path)| self.evaluate_from(from, path))
             .collect()
     }
+
+    /// Plans ahead, on up to `threads` threads, the legs that evaluating
+    /// these paths would need, without counting them: a later request for a
+    /// leg solved ahead counts as the solve it stands for, so counters and
+    /// results equal a run without prefetching (the legs never asked for
+    /// show in [`ScorerStats::speculative`]). The default does nothing.
+    fn prefetch(&mut self, _paths: &[(Departure, Vec<usize>)], _threads: usize) {}
 
     /// Plans the legs of `path` from [`Scorer::start`], chained in time.
     fn evaluate(&mut self, path: &[usize]) -> PathEval {
@@ -203,6 +214,9 @@ impl Scorer for AnyScorer {
         threads: usize,
     ) -> Vec<PathEval> {
         self.inner().evaluate_many(paths, threads)
+    }
+    fn prefetch(&mut self, paths: &[(Departure, Vec<usize>)], threads: usize) {
+        self.inner().prefetch(paths, threads)
     }
 }
 

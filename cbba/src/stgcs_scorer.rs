@@ -23,14 +23,39 @@ type LegKey = ([u64; 3], u64, usize);
 /// (their departure states changed). A leg the straight line cannot make
 /// (speed limit, window) is infeasible without a solve (`pruned`): no
 /// trajectory beats the straight line at full speed.
+///
+/// Legs solved ahead by [`Scorer::prefetch`] wait in the cache uncounted;
+/// the first request for one counts the solve it stands for, so `solves`
+/// and `cache_hits` are those of a run without prefetching.
 pub struct StgcsScorer {
     planner: Planner,
     start: Departure,
     max_speed: f64,
     targets: Vec<Target>,
     durations: Vec<f64>,
-    cache: BTreeMap<LegKey, Arc<Plan>>,
+    cache: BTreeMap<LegKey, Cached>,
     stats: ScorerStats,
+}
+
+/// A solved leg; `counted` is false while it was only solved ahead.
+struct Cached {
+    plan: Arc<Plan>,
+    counted: bool,
+}
+
+impl Cached {
+    /// Accounts one request for this leg: a cache hit, or the solve it
+    /// stands for when it was solved ahead and not asked for yet.
+    fn take(&mut self, stats: &mut ScorerStats) -> Arc<Plan> {
+        if self.counted {
+            stats.cache_hits += 1;
+        } else {
+            self.counted = true;
+            stats.solves += 1;
+            stats.speculative -= 1;
+        }
+        self.plan.clone()
+    }
 }
 
 fn key(from: &Departure, task: usize) -> LegKey {
@@ -71,14 +96,14 @@ impl StgcsScorer {
         Ok(Self::new(planner, a.start, a.max_speed, &s.tasks))
     }
 
-    /// Cached legs (solved or not).
+    /// Cached legs (feasible or not, solved ahead or not).
     pub fn cache_len(&self) -> usize {
         self.cache.len()
     }
 
     /// The cached plan of one leg, if it was ever solved.
     pub fn cached(&self, from: &Departure, task: usize) -> Option<&Arc<Plan>> {
-        self.cache.get(&key(from, task))
+        self.cache.get(&key(from, task)).map(|c| &c.plan)
     }
 
     /// The shortest a leg can take: one Bezier curve of `order` steps of at
@@ -90,9 +115,8 @@ impl StgcsScorer {
 
     fn plan(&mut self, from: &Departure, task: usize) -> Option<Arc<Plan>> {
         let k = key(from, task);
-        if let Some(p) = self.cache.get(&k) {
-            self.stats.cache_hits += 1;
-            return Some(p.clone());
+        if let Some(c) = self.cache.get_mut(&k) {
+            return Some(c.take(&mut self.stats));
         }
         if intercept(from, &self.targets[task], self.max_speed).is_none() {
             self.stats.pruned += 1;
@@ -100,8 +124,101 @@ impl StgcsScorer {
         }
         self.stats.solves += 1;
         let plan = Arc::new(self.planner.plan(from, &self.targets[task]));
-        self.cache.insert(k, plan.clone());
+        self.cache.insert(
+            k,
+            Cached {
+                plan: plan.clone(),
+                counted: true,
+            },
+        );
         Some(plan)
+    }
+
+    /// Plans the paths leg by leg in waves (every path's first leg, then
+    /// every second leg, ...); the distinct legs of a wave that are not
+    /// cached are solved on up to `threads` threads. With `count`, every
+    /// request is a solve, a cache hit or pruned exactly as in one-by-one
+    /// evaluation (a leg asked twice is solved once); without, nothing is
+    /// counted but the legs solved ahead (`speculative`).
+    fn waves(
+        &mut self,
+        paths: &[(Departure, Vec<usize>)],
+        threads: usize,
+        count: bool,
+    ) -> Vec<PathEval> {
+        let mut out: Vec<PathEval> = paths
+            .iter()
+            .map(|_| PathEval {
+                legs: Vec::new(),
+                feasible: true,
+            })
+            .collect();
+        let mut dep: Vec<Departure> = paths.iter().map(|p| p.0).collect();
+        // Solving ahead counts nothing but the legs it solves.
+        let mut quiet = ScorerStats::default();
+        for depth in 0.. {
+            // (path, leg key; None = pruned) in path order.
+            let mut wave: Vec<(usize, Option<LegKey>)> = Vec::new();
+            let mut jobs: Vec<(LegKey, Departure, Target)> = Vec::new();
+            let mut queued = std::collections::BTreeSet::new();
+            for (i, (_, path)) in paths.iter().enumerate() {
+                if !out[i].feasible || depth >= path.len() {
+                    continue;
+                }
+                let task = path[depth];
+                let k = key(&dep[i], task);
+                let stats = if count { &mut self.stats } else { &mut quiet };
+                if let Some(c) = self.cache.get_mut(&k) {
+                    if count {
+                        c.take(stats);
+                    }
+                    wave.push((i, Some(k)));
+                } else if queued.contains(&k) {
+                    stats.cache_hits += 1;
+                    wave.push((i, Some(k)));
+                } else if intercept(&dep[i], &self.targets[task], self.max_speed).is_none() {
+                    stats.pruned += 1;
+                    wave.push((i, None));
+                } else {
+                    if count {
+                        self.stats.solves += 1;
+                    } else {
+                        self.stats.speculative += 1;
+                    }
+                    queued.insert(k);
+                    jobs.push((k, dep[i], self.targets[task]));
+                    wave.push((i, Some(k)));
+                }
+            }
+            if wave.is_empty() {
+                break;
+            }
+            let plans = solve_all(&self.planner, &jobs, threads);
+            for ((k, _, _), plan) in jobs.iter().zip(plans) {
+                let plan = Arc::new(plan);
+                self.cache.insert(
+                    *k,
+                    Cached {
+                        plan,
+                        counted: count,
+                    },
+                );
+            }
+            for (i, k) in wave {
+                let task = paths[i].1[depth];
+                let leg = k.and_then(|k| {
+                    leg_of(&self.cache[&k].plan, &dep[i], task, self.durations[task])
+                });
+                match leg {
+                    Some(l) => {
+                        dep[i] = l.next;
+                        out[i].legs.push(l);
+                    }
+                    None => out[i].feasible = false,
+                }
+            }
+        }
+        out
     }
 }
 
@@ -182,82 +299,34 @@ impl Scorer for StgcsScorer {
     /// the service times between, and each polygon is no shorter than the
     /// straight chord (see `bound`).
     fn cost_lower_bound(&self, from: &Departure, path: &[usize]) -> Option<f64> {
+        // The planner's speed is the real limit; the scorer's (equal when
+        // built from a scenario) decides the rejections without a solve.
+        let st = self.planner.settings();
         let b = chain_bound(
             from,
             path,
             &self.targets,
             &self.durations,
-            self.max_speed,
+            self.max_speed.max(st.max_speed),
             self.min_leg_time(),
         )?;
-        let w = self.planner.settings().weights;
+        let w = st.weights;
         Some(w.time * b.total_time(from) + w.distance * b.dist)
     }
 
-    /// Plans the paths leg by leg in waves (every path's first leg, then
-    /// every second leg, ...): the distinct legs of a wave that are not
-    /// cached are solved on up to `threads` threads. Each leg request is
-    /// a solve, a cache hit or pruned exactly as in one-by-one evaluation
-    /// (a leg asked twice is solved once), so the counters and the cache
-    /// do not depend on `threads`.
+    /// Plans the paths in waves of legs, each wave's new legs on up to
+    /// `threads` threads; counters and cache as one-by-one evaluation.
     fn evaluate_many(
         &mut self,
         paths: &[(Departure, Vec<usize>)],
         threads: usize,
     ) -> Vec<PathEval> {
-        let mut out: Vec<PathEval> = paths
-            .iter()
-            .map(|_| PathEval {
-                legs: Vec::new(),
-                feasible: true,
-            })
-            .collect();
-        let mut dep: Vec<Departure> = paths.iter().map(|p| p.0).collect();
-        for depth in 0.. {
-            // (path, leg key; None = pruned) in path order.
-            let mut wave: Vec<(usize, Option<LegKey>)> = Vec::new();
-            let mut jobs: Vec<(LegKey, Departure, Target)> = Vec::new();
-            let mut queued = std::collections::BTreeSet::new();
-            for (i, (_, path)) in paths.iter().enumerate() {
-                if !out[i].feasible || depth >= path.len() {
-                    continue;
-                }
-                let task = path[depth];
-                let k = key(&dep[i], task);
-                if self.cache.contains_key(&k) || queued.contains(&k) {
-                    self.stats.cache_hits += 1;
-                    wave.push((i, Some(k)));
-                } else if intercept(&dep[i], &self.targets[task], self.max_speed).is_none() {
-                    self.stats.pruned += 1;
-                    wave.push((i, None));
-                } else {
-                    self.stats.solves += 1;
-                    queued.insert(k);
-                    jobs.push((k, dep[i], self.targets[task]));
-                    wave.push((i, Some(k)));
-                }
-            }
-            if wave.is_empty() {
-                break;
-            }
-            let plans = solve_all(&self.planner, &jobs, threads);
-            for ((k, _, _), plan) in jobs.iter().zip(plans) {
-                self.cache.insert(*k, Arc::new(plan));
-            }
-            for (i, k) in wave {
-                let task = paths[i].1[depth];
-                let leg =
-                    k.and_then(|k| leg_of(&self.cache[&k], &dep[i], task, self.durations[task]));
-                match leg {
-                    Some(l) => {
-                        dep[i] = l.next;
-                        out[i].legs.push(l);
-                    }
-                    None => out[i].feasible = false,
-                }
-            }
-        }
-        out
+        self.waves(paths, threads, true)
+    }
+
+    /// Solves the paths' legs ahead in waves, uncounted (see the type docs).
+    fn prefetch(&mut self, paths: &[(Departure, Vec<usize>)], threads: usize) {
+        self.waves(paths, threads, false);
     }
 
     fn leg_plans(&mut self, path: &[usize]) -> Option<Vec<Arc<Plan>>> {
@@ -267,7 +336,11 @@ impl Scorer for StgcsScorer {
         }
         eval.legs
             .iter()
-            .map(|l| self.cache.get(&key(&l.departure, l.task)).cloned())
+            .map(|l| {
+                self.cache
+                    .get(&key(&l.departure, l.task))
+                    .map(|c| c.plan.clone())
+            })
             .collect()
     }
 }

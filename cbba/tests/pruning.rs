@@ -1,5 +1,5 @@
 //! Exact bid pruning and parallel solves: on seeded random instances the
-//! pruned search (any batch, any thread count) builds the same bundles and
+//! pruned search (any thread count) builds the same bundles and
 //! bids, to the bit, as solving every candidate; its counters do not depend
 //! on the thread count; the scorers' lower bounds are admissible.
 
@@ -33,12 +33,8 @@ fn outcome(a: &CbbaAgent) -> Outcome {
     }
 }
 
-fn settings(pruning: bool, threads: usize, batch: usize) -> BundleSettings {
-    BundleSettings {
-        pruning,
-        threads,
-        batch,
-    }
+fn settings(pruning: bool, threads: usize) -> BundleSettings {
+    BundleSettings { pruning, threads }
 }
 
 fn task(rng: &mut ChaCha8Rng, j: usize, size: f64) -> Task {
@@ -204,7 +200,7 @@ fn check_admissible(a: &CbbaAgent, sc: &mut dyn Scorer, what: &str) -> usize {
 }
 
 /// First bundles with straight-line bids (its own bound and the exact one):
-/// every batch and thread count gives the reference bundles and bids;
+/// every thread count gives the reference bundles and bids;
 /// counters match across thread counts; the bounds are admissible.
 #[test]
 fn straight_line_first_bundles_match_the_full_search() {
@@ -215,7 +211,7 @@ fn straight_line_first_bundles_match_the_full_search() {
     for case in 0..300 {
         let inst = instance(&mut rng);
         for id in 0..inst.starts.len() {
-            let mut reference = agent(&inst, id, settings(false, 1, 1));
+            let mut reference = agent(&inst, id, settings(false, 1));
             let mut sc = straight(&inst, id);
             reference.build_bundle(&mut sc);
             let want = outcome(&reference);
@@ -223,34 +219,33 @@ fn straight_line_first_bundles_match_the_full_search() {
             assert_eq!(st.solved, st.candidates);
             assert_eq!(st.pruned, 0);
             checked += check_admissible(&reference, &mut sc, &format!("case {case}"));
-            for batch in [1, 2, 5] {
-                let mut counters = None;
-                for threads in [1, 2, 4] {
-                    let mut a = agent(&inst, id, settings(true, threads, batch));
-                    a.build_bundle(&mut straight(&inst, id));
-                    assert_eq!(outcome(&a), want, "case {case} agent {id} batch {batch}");
-                    let c = a.bundle_stats();
-                    assert_eq!(c.candidates, st.candidates);
-                    assert_eq!(c.solved + c.pruned, c.candidates);
-                    assert_eq!(*counters.get_or_insert(c), c, "threads {threads}");
-                    if batch == 1 && threads == 1 {
-                        total.candidates += c.candidates;
-                        total.solved += c.solved;
-                        total.pruned += c.pruned;
-                    }
-                    let mut e = agent(&inst, id, settings(true, threads, batch));
-                    e.build_bundle(&mut ExactBound(straight(&inst, id)));
-                    assert_eq!(outcome(&e), want, "exact bound, case {case} batch {batch}");
-                    if batch == 1 && threads == 1 {
-                        tight.candidates += e.bundle_stats().candidates;
-                        tight.solved += e.bundle_stats().solved;
-                        tight.pruned += e.bundle_stats().pruned;
-                    }
+            let mut counters = None;
+            for threads in [1, 2, 4] {
+                let mut a = agent(&inst, id, settings(true, threads));
+                a.build_bundle(&mut straight(&inst, id));
+                assert_eq!(
+                    outcome(&a),
+                    want,
+                    "case {case} agent {id} threads {threads}"
+                );
+                let c = a.bundle_stats();
+                assert_eq!(c.candidates, st.candidates);
+                assert_eq!(c.solved + c.pruned, c.candidates);
+                assert_eq!(*counters.get_or_insert(c), c, "threads {threads}");
+                let mut e = agent(&inst, id, settings(true, threads));
+                e.build_bundle(&mut ExactBound(straight(&inst, id)));
+                assert_eq!(outcome(&e), want, "exact bound, case {case}");
+                if threads == 1 {
+                    total.candidates += c.candidates;
+                    total.solved += c.solved;
+                    total.pruned += c.pruned;
+                    tight.candidates += e.bundle_stats().candidates;
+                    tight.solved += e.bundle_stats().solved;
+                    tight.pruned += e.bundle_stats().pruned;
                 }
             }
         }
     }
-    eprintln!("straight line: own bound {total:?}, exact bound {tight:?}");
     assert!(checked > 1000, "{checked} candidates checked");
     // The test would pass vacuously if nothing were ever pruned.
     assert!(
@@ -290,13 +285,13 @@ fn ties_break_like_the_full_search() {
         },
     };
     for pruning in [false, true] {
-        let mut a = agent(&inst, 0, settings(pruning, 1, 1));
+        let mut a = agent(&inst, 0, settings(pruning, 1));
         a.build_bundle(&mut straight(&inst, 0));
         assert_eq!(a.bundle(), &[1, 2], "pruning {pruning}");
         // Inserting task 2 before or after task 1 (same place) scores the
         // same: the lowest index wins.
         assert_eq!(a.path(), &[2, 1], "pruning {pruning}");
-        let mut e = agent(&inst, 0, settings(pruning, 1, 1));
+        let mut e = agent(&inst, 0, settings(pruning, 1));
         e.build_bundle(&mut ExactBound(straight(&inst, 0)));
         assert_eq!(outcome(&e), outcome(&a));
     }
@@ -313,7 +308,7 @@ type Run = (Vec<Outcome>, cbba::sim::SimOutcome);
 fn sim_run(inst: &Instance, pruning: bool, threads: usize, seed: u64) -> Run {
     let n = inst.starts.len();
     let agents = (0..n)
-        .map(|i| agent(inst, i, settings(pruning, threads, 2)))
+        .map(|i| agent(inst, i, settings(pruning, threads)))
         .collect();
     let scorers = (0..n).map(|i| straight(inst, i)).collect();
     let mut cfg = SimConfig::new(adjacency(&Topology::Ring, n).unwrap(), seed);
@@ -413,35 +408,42 @@ fn stgcs_first_bundle(
 }
 
 /// Real ST-GCS solves on small random worlds: the pruned search with 1, 2
-/// and 4 threads (and batches of 2 and 4) builds the reference bundles and bids; counters, leg solves
-/// and cache hits do not depend on the thread count; the bound is
-/// admissible on every candidate of the final paths.
+/// and 4 threads builds the reference bundles and bids; counters, leg
+/// solves and cache hits do not depend on the thread count (only the legs
+/// solved ahead in vain do); the bound is admissible on every candidate of
+/// the final paths.
 #[test]
 fn stgcs_first_bundles_match_the_full_search() {
     let mut rng = ChaCha8Rng::seed_from_u64(2026);
     let mut total = BundleStats::default();
     let mut checked = 0;
+    let mut speculative = 0;
     for case in 0..6 {
         let s = world(&mut rng);
         let g = Arc::new(WorldGraph::build(&s, s.agents[0].radius).unwrap());
         for id in 0..s.agents.len() {
-            let (reference, mut sc) = stgcs_first_bundle(&s, &g, id, settings(false, 1, 1));
+            let (reference, mut sc) = stgcs_first_bundle(&s, &g, id, settings(false, 1));
             let want = outcome(&reference);
-            let (one, sc1) = stgcs_first_bundle(&s, &g, id, settings(true, 1, 2));
+            let (one, sc1) = stgcs_first_bundle(&s, &g, id, settings(true, 1));
             assert_eq!(outcome(&one), want, "case {case} agent {id}");
+            assert_eq!(
+                sc1.stats().speculative,
+                0,
+                "one thread solves nothing ahead"
+            );
             for threads in [2, 4] {
-                let (more, sc2) = stgcs_first_bundle(&s, &g, id, settings(true, threads, 2));
+                let (more, sc2) = stgcs_first_bundle(&s, &g, id, settings(true, threads));
                 assert_eq!(
                     outcome(&more),
                     want,
                     "case {case} agent {id}, {threads} threads"
                 );
                 assert_eq!(one.bundle_stats(), more.bundle_stats());
-                assert_eq!(sc1.stats(), sc2.stats(), "leg counters, {threads} threads");
+                let (a, mut b) = (sc1.stats(), sc2.stats());
+                speculative += b.speculative;
+                b.speculative = 0;
+                assert_eq!(a, b, "leg counters, {threads} threads");
             }
-            let (wide, _) = stgcs_first_bundle(&s, &g, id, settings(true, 2, 4));
-            assert_eq!(outcome(&wide), want, "case {case} agent {id}, batch 4");
-            assert!(sc1.stats().solves <= sc.stats().solves);
             let c = one.bundle_stats();
             total.solved += c.solved;
             total.candidates += c.candidates;
@@ -449,7 +451,7 @@ fn stgcs_first_bundles_match_the_full_search() {
             checked += check_admissible(&reference, &mut sc, &format!("world {case}"));
         }
     }
-    eprintln!("random worlds: {total:?}, {checked} candidates checked");
+    eprintln!("random worlds: {total:?}, {checked} candidates checked, {speculative} legs solved ahead unused");
     assert!(checked > 20, "{checked} candidates checked");
     assert!(total.pruned > 0, "nothing pruned: {total:?}");
 }
@@ -464,10 +466,61 @@ fn paper_exp2_first_bundles_match_the_full_search() {
     .unwrap();
     let g = Arc::new(WorldGraph::build(&s, s.agents[0].radius).unwrap());
     for id in 0..s.agents.len() {
-        let (reference, _) = stgcs_first_bundle(&s, &g, id, settings(false, 1, 1));
+        let (reference, _) = stgcs_first_bundle(&s, &g, id, settings(false, 1));
         for threads in [1, 2] {
-            let (a, _) = stgcs_first_bundle(&s, &g, id, settings(true, threads, 2));
+            let (a, _) = stgcs_first_bundle(&s, &g, id, settings(true, threads));
             assert_eq!(outcome(&a), outcome(&reference), "agent {id}");
         }
     }
+}
+
+/// Legs solved ahead are counted when first asked for, as the solves they
+/// stand for; the ones never asked for stay `speculative`.
+#[test]
+fn prefetched_legs_count_as_solves_when_used() {
+    let s = scenario::Scenario::load(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../configs/paper-exp2.toml"
+    ))
+    .unwrap();
+    let g = Arc::new(WorldGraph::build(&s, s.agents[0].radius).unwrap());
+    let start = Departure {
+        position: s.agents[0].start,
+        time: 0.0,
+    };
+    let paths: Vec<(Departure, Vec<usize>)> =
+        vec![(start, vec![0, 1]), (start, vec![3]), (start, vec![0, 2])];
+    let mut plain = StgcsScorer::from_scenario(&s, 0, g.clone()).unwrap();
+    let mut ahead = StgcsScorer::from_scenario(&s, 0, g.clone()).unwrap();
+    ahead.prefetch(&paths, 2);
+    // start->0, 0->1, start->3, 0->2 (start->0 once).
+    assert_eq!(ahead.stats().speculative, 4);
+    assert_eq!(ahead.stats().solves, 0);
+    for (from, path) in &paths[..2] {
+        assert_eq!(
+            ahead.evaluate_from(from, path),
+            plain.evaluate_from(from, path)
+        );
+    }
+    let (a, p) = (ahead.stats(), plain.stats());
+    assert_eq!(
+        (a.solves, a.cache_hits, a.pruned),
+        (p.solves, p.cache_hits, p.pruned)
+    );
+    assert_eq!(
+        (a.solves, a.speculative),
+        (3, 1),
+        "0->2 solved ahead, never used"
+    );
+    // evaluate_many in parallel counts like one by one.
+    let mut many = StgcsScorer::from_scenario(&s, 0, g.clone()).unwrap();
+    let evals = many.evaluate_many(&paths, 2);
+    for (e, (from, path)) in evals.iter().zip(&paths) {
+        assert_eq!(*e, plain.evaluate_from(from, path));
+    }
+    let mut fresh = StgcsScorer::from_scenario(&s, 0, g).unwrap();
+    for (from, path) in &paths {
+        fresh.evaluate_from(from, path);
+    }
+    assert_eq!(many.stats(), fresh.stats());
 }
