@@ -185,12 +185,37 @@ impl Scorer for Cancellable<'_> {
     }
 }
 
+/// Niceness of the planner thread (and the solver threads it starts): on a
+/// loaded host the event loops of every agent get the CPU first, so
+/// heartbeats and messages stay on time while the planners share the rest.
+/// Mild on purpose: at 10 the planners starved next to a parallel compile
+/// (a city's first bids went from 6 s to over 100 s on 2 busy cores).
+pub const PLANNER_NICE: i32 = 5;
+
+/// Lowers this thread's scheduling priority (Linux: niceness is per thread
+/// and inherited by the threads it starts). Best effort: a failure only
+/// costs heartbeat punctuality under load.
+fn lower_priority() {
+    #[cfg(target_os = "linux")]
+    {
+        // SAFETY: plain system calls on the calling thread's own id.
+        let rc = unsafe {
+            let tid = libc::syscall(libc::SYS_gettid) as libc::id_t;
+            libc::setpriority(libc::PRIO_PROCESS, tid, PLANNER_NICE)
+        };
+        if rc != 0 {
+            debug!("could not lower the planner thread's priority");
+        }
+    }
+}
+
 fn serve(
     scenario: Scenario,
     me: usize,
     jobs: std_mpsc::Receiver<Job>,
     reports: mpsc::UnboundedSender<Report>,
 ) {
+    lower_priority();
     let t0 = Instant::now();
     let mut scorer = match AnyScorer::from_scenario(&scenario, me, None) {
         Ok(s) => s,
