@@ -215,7 +215,10 @@ fn no_check_says_so_in_the_header() {
 }
 
 /// The command in a shipped config's header, run again (in a scratch
-/// folder, so its relative `--out` lands there), makes the same bytes.
+/// folder, so its relative `--out` lands there) with `--no-check`, draws the
+/// same city: the same scenario once the tasks the header says were dropped
+/// are removed, and the same summary lines. (The planner check itself is
+/// tested on small cities; here it would only time the planner.)
 fn remade(config: &str) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let shipped = std::fs::read_to_string(root.join(config)).unwrap();
@@ -225,28 +228,42 @@ fn remade(config: &str) {
         .nth(1)
         .and_then(|l| l.strip_prefix("#   cbba-scenario "))
         .expect("header line 2 holds the command");
-    let args: Vec<&str> = cmd.split(' ').collect();
+    let mut args: Vec<&str> = cmd.split(' ').collect();
     let out = args
         .iter()
         .position(|a| *a == "--out")
         .map(|i| args[i + 1])
         .expect("--out in the command");
     assert_eq!(out, config);
+    assert!(shipped.contains("# Reachability: checked with the ST-GCS planner"));
+    args.push("--no-check");
     let d = tmp(&config.replace('/', "_"));
     std::fs::create_dir_all(d.join(Path::new(out).parent().unwrap())).unwrap();
     let o = bin().args(&args).current_dir(&d).output().unwrap();
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    eprintln!("{config}: {}", stderr(&o).trim());
     let again = std::fs::read_to_string(d.join(out)).unwrap();
-    assert_eq!(
-        again, shipped,
-        "{config} is stale: re-run the command in its header"
-    );
+    let _ = std::fs::remove_dir_all(d);
+    let mut fresh = Scenario::from_toml(&again, config).unwrap();
+    let dropped: Vec<String> = shipped
+        .lines()
+        .filter_map(|l| l.strip_prefix("# Note: dropped task \""))
+        .filter_map(|l| l.split('"').next().map(str::to_string))
+        .collect();
+    fresh.tasks.retain(|t| !dropped.contains(&t.name));
+    let stale = format!("{config} is stale: re-run the command in its header");
+    assert_eq!(fresh.mission_hash(), sc.mission_hash(), "{stale}");
+    let summary = |t: &str| {
+        t.lines()
+            .skip(2)
+            .take(3)
+            .map(str::to_string)
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(summary(&again), summary(&shipped), "{stale}");
     // The shipped sizes: at least 30 blocks and 4 moving obstacles.
     assert!(sc.world.obstacles.len() >= 20);
     assert!(sc.world.moving_obstacles.len() >= 4);
     assert!(shipped.contains(" of 30 blocks") || shipped.contains(" of 36 blocks"));
-    let _ = std::fs::remove_dir_all(d);
 }
 
 #[test]
