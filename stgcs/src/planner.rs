@@ -329,40 +329,24 @@ impl Planner {
                     });
                 }
                 Some((mut prob, map)) => {
-                    let (mut r, stats) = gcs::solve_with_stats(&prob);
-                    if r.status == PlanStatus::NumericalTrouble && stats.paths > 0 {
-                        // The relaxation solved but rounding found no feasible
-                        // path: retry once with 5x the paths and 10x the walks.
-                        let mut more = prob.clone();
-                        more.options.rounding_paths = more.options.rounding_paths.saturating_mul(5);
-                        more.options.rounding_trials =
-                            more.options.rounding_trials.saturating_mul(10);
-                        let r2 = gcs::solve(&more);
-                        relax_ms += r.relaxation_ms;
-                        round_ms += r.rounding_ms;
-                        solve_ms += r.solve_ms;
-                        r = r2;
-                        prob = more;
-                    } else if r.status == PlanStatus::Solved
-                        && r.cost - r.lower_bound > ROUNDING_GAP * r.cost.abs()
-                    {
-                        // A wide gap means the flows were too spread out for
-                        // the budget to find the best path: one more round
-                        // with 5x the paths and 10x the walks, the better
-                        // kept. The exported problem records that budget.
-                        let mut more = prob.clone();
-                        more.options.rounding_paths = more.options.rounding_paths.saturating_mul(5);
-                        more.options.rounding_trials =
-                            more.options.rounding_trials.saturating_mul(10);
-                        let r2 = gcs::solve(&more);
-                        relax_ms += r.relaxation_ms;
-                        round_ms += r.rounding_ms;
-                        solve_ms += r.solve_ms;
-                        if r2.status == PlanStatus::Solved && r2.cost < r.cost {
-                            r = r2;
-                        }
-                        prob = more;
-                    }
+                    // No path, or a wide gap: more rounding from the same
+                    // relaxation (5x the paths and 10x the walks, then, only
+                    // while no path is found, 20x and 50x). The exported
+                    // problem records the budget that was used.
+                    let o = &prob.options;
+                    let escalate = [
+                        (
+                            o.rounding_paths.saturating_mul(5),
+                            o.rounding_trials.saturating_mul(10),
+                        ),
+                        (
+                            o.rounding_paths.saturating_mul(20),
+                            o.rounding_trials.saturating_mul(50),
+                        ),
+                    ];
+                    let (mut r, stats) = gcs::solve_escalating(&prob, &escalate, ROUNDING_GAP);
+                    prob.options.rounding_paths = stats.budget.0;
+                    prob.options.rounding_trials = stats.budget.1;
                     leg.attempts.push(CapAttempt {
                         cap,
                         num_sets: prob.sets.len(),

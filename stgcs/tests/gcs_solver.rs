@@ -123,7 +123,12 @@ fn single_set_straight_line_at_max_speed() {
     assert_eq!(r.status, PlanStatus::Solved);
     assert_eq!(r.path, vec![0]);
     assert!((r.cost - 10.0).abs() < 1e-4, "{}", r.cost);
-    assert!((r.lower_bound - 10.0).abs() < 1e-4, "{}", r.lower_bound);
+    // The reported bound is the optimum less 1e-5 relative (solver slack).
+    assert!(
+        r.lower_bound <= r.cost && (r.lower_bound - 10.0).abs() < 2e-4,
+        "{}",
+        r.lower_bound
+    );
     assert!(max_violation(&p, &r.path, &r.control_points) < 1e-6);
     // With distance and smoothness weights the straight line is still
     // optimal: cost 10 + 0.02 * 50.

@@ -397,6 +397,9 @@ fn path_net(p: &GcsProblem, path: &[usize], cache: Option<&Net>) -> Option<Net> 
     })
 }
 
+/// Relative safety margin taken off the relaxation's optimum.
+const BOUND_SLACK: f64 = 1e-5;
+
 const RELAX_TOL: Tolerances = Tolerances {
     gap: 1e-7,
     feas: 1e-8,
@@ -463,6 +466,99 @@ pub struct SolveStats {
     /// Distinct candidate paths and their restriction solves' iterations.
     pub paths: usize,
     pub restriction_iterations: u32,
+    /// Restriction solves spent by the local repair of the best path.
+    pub repair_solves: usize,
+    /// The rounding budget (paths, walks) last used.
+    pub budget: (u32, u32),
+}
+
+/// The restriction of a path given in `net`'s local indices.
+fn solve_local(
+    p: &GcsProblem,
+    net: &Net,
+    local: &[usize],
+    iters: &mut u32,
+) -> Option<(f64, Curves)> {
+    let global: Vec<usize> = local.iter().map(|&v| net.ids[v]).collect();
+    restrict(p, &path_net(p, &global, Some(net))?, iters)
+}
+
+/// Restriction solves one [`repair`] may spend.
+const REPAIR_BUDGET: usize = 24;
+
+/// Local repair of the best rounded path: rounding walks follow the largest
+/// flows and can skip a thin set that the optimum crosses, or keep one it
+/// does not need. Each neighbour path (a common successor of two
+/// consecutive sets inserted between them, or a set dropped where its
+/// neighbours are joined directly) is re-solved exactly; the best
+/// improvement is taken until none is left or the budget is spent.
+/// Returns the number of restriction solves spent.
+fn repair(
+    p: &GcsProblem,
+    net: &Net,
+    best: &mut (f64, Vec<usize>, Curves),
+    seen: &mut BTreeSet<Vec<usize>>,
+    iters: &mut u32,
+) -> usize {
+    let n = net.sets.len();
+    let mut adj: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); n];
+    for e in &net.edges {
+        adj[e.u].insert(e.v);
+    }
+    let targets: BTreeSet<usize> = net.targets.iter().map(|(v, _)| *v).collect();
+    let mut spent = 0;
+    loop {
+        let path = best.1.clone();
+        let mut cands: Vec<Vec<usize>> = Vec::new();
+        for k in 0..path.len() {
+            // Insert v between path[k] and path[k + 1] (or after the last set).
+            for &v in &adj[path[k]] {
+                if path.contains(&v) {
+                    continue;
+                }
+                let fits = match path.get(k + 1) {
+                    Some(&w) => adj[v].contains(&w),
+                    None => targets.contains(&v),
+                };
+                if fits {
+                    let mut c = path.clone();
+                    c.insert(k + 1, v);
+                    cands.push(c);
+                }
+            }
+            // Drop path[k] when its neighbours are joined directly.
+            let joined = match (k.checked_sub(1).map(|j| path[j]), path.get(k + 1)) {
+                (Some(u), Some(&w)) => adj[u].contains(&w),
+                (Some(u), None) => targets.contains(&u),
+                (None, Some(&w)) => net.sources.contains(&w),
+                (None, None) => false,
+            };
+            if joined {
+                let mut c = path.clone();
+                c.remove(k);
+                cands.push(c);
+            }
+        }
+        let mut improved = false;
+        for c in cands {
+            if spent >= REPAIR_BUDGET {
+                return spent;
+            }
+            if !seen.insert(c.clone()) {
+                continue;
+            }
+            spent += 1;
+            if let Some((cost, pts)) = solve_local(p, net, &c, iters) {
+                if cost < best.0 * (1.0 - 1e-9) {
+                    *best = (cost, c, pts);
+                    improved = true;
+                }
+            }
+        }
+        if !improved {
+            return spent;
+        }
+    }
 }
 
 /// Relaxation, rounding, best restriction (see the module docs).
@@ -472,6 +568,19 @@ pub fn solve(p: &GcsProblem) -> GcsResult {
 
 /// [`solve`], also returning sizes and iteration counts.
 pub fn solve_with_stats(p: &GcsProblem) -> (GcsResult, SolveStats) {
+    solve_escalating(p, &[], 0.0)
+}
+
+/// [`solve_with_stats`] that rounds again from the same relaxation (it is
+/// not solved twice) with the budgets of `escalate` in turn, as (total
+/// distinct paths, total walks): while rounding has found no feasible path,
+/// and once when the best path is more than `escalate_gap` (relative) above
+/// the relaxation bound. `SolveStats::budget` is the budget last used.
+pub fn solve_escalating(
+    p: &GcsProblem,
+    escalate: &[(u32, u32)],
+    escalate_gap: f64,
+) -> (GcsResult, SolveStats) {
     let mut st = SolveStats::default();
     let t0 = Instant::now();
     let mut r = GcsResult {
@@ -505,7 +614,13 @@ pub fn solve_with_stats(p: &GcsProblem) -> (GcsResult, SolveStats) {
     st.relaxation_iterations = sol.iterations;
     r.relaxation_ms = ms(t1);
     match sol.outcome {
-        Outcome::Solved => r.lower_bound = sol.cost_primal.min(sol.cost_dual),
+        // An interior-point optimum is accurate to the solver's tolerances;
+        // seen up to 6e-6 relative above a feasible cost on random worlds,
+        // so 1e-5 relative is taken off to keep the bound a bound.
+        Outcome::Solved => {
+            let v = sol.cost_primal.min(sol.cost_dual);
+            r.lower_bound = v - BOUND_SLACK * (1.0 + v.abs());
+        }
         Outcome::Almost => r.lower_bound = f64::NEG_INFINITY,
         Outcome::Infeasible => {
             r.solve_ms = ms(t0);
@@ -523,6 +638,8 @@ pub fn solve_with_stats(p: &GcsProblem) -> (GcsResult, SolveStats) {
     let mut fg = rounding::FlowGraph {
         out: vec![Vec::new(); nv],
         to_target: vec![None; nv],
+        t0: net.source_point[3],
+        min_dwell: p.order as f64 * p.min_dt,
         sources: net
             .sources
             .iter()
@@ -531,12 +648,11 @@ pub fn solve_with_stats(p: &GcsProblem) -> (GcsResult, SolveStats) {
             .collect(),
     };
     for (e, f) in net.edges.iter().zip(&built.flow_edge) {
-        fg.out[e.u].push((e.v, f.eval(x)));
+        fg.out[e.u].push((e.v, f.eval(x), e.junction.time_range()));
     }
-    for ((v, _), f) in net.targets.iter().zip(&built.flow_target) {
-        fg.to_target[*v] = Some(f.eval(x));
+    for ((v, q), f) in net.targets.iter().zip(&built.flow_target) {
+        fg.to_target[*v] = Some((f.eval(x), q.time_range()));
     }
-    let want = p.options.rounding_paths.max(1) as usize;
     let mut paths: Vec<Vec<usize>> = Vec::new();
     let mut seen: BTreeSet<Vec<usize>> = BTreeSet::new();
     if let Some(g) = rounding::walk(&fg, None) {
@@ -544,29 +660,53 @@ pub fn solve_with_stats(p: &GcsProblem) -> (GcsResult, SolveStats) {
         paths.push(g);
     }
     let mut rng = ChaCha8Rng::seed_from_u64(p.options.seed);
-    for _ in 0..p.options.rounding_trials {
-        if paths.len() >= want {
+    let mut best: Option<(f64, Vec<usize>, Curves)> = None;
+    let mut solved = 0;
+    let mut budget = (p.options.rounding_paths.max(1), p.options.rounding_trials);
+    let mut walks = 0u32;
+    for round in 0..=escalate.len() {
+        let want = budget.0 as usize;
+        while paths.len() < want && walks < budget.1 {
+            walks += 1;
+            if let Some(w) = rounding::walk(&fg, Some(&mut rng)) {
+                if seen.insert(w.clone()) {
+                    paths.push(w);
+                }
+            }
+        }
+        for local in &paths[solved..] {
+            if let Some((c, pts)) = solve_local(p, &net, local, &mut st.restriction_iterations) {
+                if best.as_ref().is_none_or(|b| c < b.0) {
+                    best = Some((c, local.clone(), pts));
+                }
+            }
+        }
+        solved = paths.len();
+        if let Some(b) = best.as_mut() {
+            st.repair_solves += repair(p, &net, b, &mut seen, &mut st.restriction_iterations);
+        }
+        st.budget = budget;
+        // A wide gap earns one more round; no path at all earns every round.
+        let good = best.as_ref().is_some_and(|b| {
+            round > 0
+                || !r.lower_bound.is_finite()
+                || b.0 - r.lower_bound <= escalate_gap * b.0.abs()
+        });
+        if good || round == escalate.len() {
             break;
         }
-        if let Some(w) = rounding::walk(&fg, Some(&mut rng)) {
-            if seen.insert(w.clone()) {
-                paths.push(w);
-            }
-        }
+        // Not solved, or too far above the bound: more paths from the same
+        // relaxation (it is not solved again).
+        budget = escalate[round];
     }
-    let mut best: Option<(f64, Vec<usize>, Curves)> = None;
     st.paths = paths.len();
-    for local in &paths {
-        let global: Vec<usize> = local.iter().map(|&v| net.ids[v]).collect();
-        let Some(pn) = path_net(p, &global, Some(&net)) else {
-            continue;
-        };
-        if let Some((c, pts)) = restrict(p, &pn, &mut st.restriction_iterations) {
-            if best.as_ref().is_none_or(|b| c < b.0) {
-                best = Some((c, global, pts));
-            }
-        }
-    }
+    let best = best.map(|(c, local, pts)| {
+        (
+            c,
+            local.iter().map(|&v| net.ids[v]).collect::<Vec<_>>(),
+            pts,
+        )
+    });
     r.rounding_ms = ms(t2);
     match best {
         Some((c, path, pts)) => {

@@ -129,6 +129,32 @@ pub(crate) fn reduce<'a>(
 }
 
 impl Poly {
+    /// The axis-aligned box given by the axis rows (±inf where open): it
+    /// contains the polytope.
+    pub fn axis_box(&self) -> ([f64; 4], [f64; 4]) {
+        let (mut lo, mut hi) = ([f64::NEG_INFINITY; 4], [f64::INFINITY; 4]);
+        for (a, b) in &self.ineq {
+            match axis(a) {
+                Some((j, s)) if s > 0.0 => hi[j] = hi[j].min(*b),
+                Some((j, _)) => lo[j] = lo[j].max(-b),
+                None => {}
+            }
+        }
+        for (a, b) in &self.eq {
+            if let Some((j, s)) = axis(a) {
+                lo[j] = lo[j].max(s * b);
+                hi[j] = hi[j].min(s * b);
+            }
+        }
+        (lo, hi)
+    }
+
+    /// Bounds on τ from the axis rows (see [`Poly::axis_box`]).
+    pub fn time_range(&self) -> (f64, f64) {
+        let (lo, hi) = self.axis_box();
+        (lo[3], hi[3])
+    }
+
     /// Largest violation of the rows at `x` (≤ 0 inside).
     pub fn violation(&self, x: &[f64; 4]) -> f64 {
         let i = self.ineq.iter().map(|(a, b)| dot(a, x) - b);
