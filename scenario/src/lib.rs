@@ -1,4 +1,4 @@
-//! Scenario files for cbba-stgcs (DESIGN.md §3): one TOML file describes the
+//! Scenario files for cbba-stgcs (docs/DESIGN.md §3): one TOML file describes the
 //! world (a box, static boxes, moving boxes), the agents, the tasks (static or
 //! moving at constant velocity), the planner, the comms and the network faults.
 //!

@@ -1,4 +1,4 @@
-//! The scenario file's data model (DESIGN.md §3). The serde structs are the
+//! The scenario file's data model (docs/DESIGN.md §3). The serde structs are the
 //! file format: `deny_unknown_fields` everywhere, defaults documented on
 //! each field. [`crate::Scenario`] is the resolved, validated form.
 
@@ -343,7 +343,7 @@ impl Default for Comms {
     }
 }
 
-/// Default fault model of every directed link (DESIGN.md §7).
+/// Default fault model of every directed link (docs/DESIGN.md §7).
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
 #[serde(deny_unknown_fields)]
 pub struct NetemConfig {
