@@ -292,14 +292,21 @@ impl Planner {
             leg.plan.reason = Some(NoPlanReason::TargetBlocked);
             return leg;
         }
-        // Cost caps: a guess above the free-space cost, doubled, then none.
+        // Cost caps: the free-space cost plus a margin for a 5 % detour
+        // flown at full speed, the margin tripled per step, then none. The
+        // margin scales with the distance, not the cost: a leg that must
+        // wait for its window has a large, fixed time cost, and 5 % of it
+        // would let the agent wander (city legs: 154 sets instead of 30).
         let mut caps = Vec::new();
+        let q0 = to.position_at(w0);
+        let d0 = norm3(&[q0[0] - s0[0], q0[1] - s0[1], q0[2] - s0[2]]);
+        let m0 = 0.05 * (d0 * (w.time / st.max_speed + w.distance) + w.time);
         if self.pruning && w.time > 0.0 {
-            let mut c = 1.05 * c_free + 0.05 * w.time;
-            let c_max = w.time * (w1 - t0);
-            while c < c_max {
-                caps.push(c);
-                c *= 1.5;
+            let c_max = w.time * (w1 - t0) + w.distance * st.max_speed * (w1 - t0);
+            let mut m = m0;
+            while c_free + m < c_max {
+                caps.push(c_free + m);
+                m *= 3.0;
             }
         }
         caps.push(f64::INFINITY);
@@ -398,8 +405,9 @@ impl Planner {
                     break;
                 }
                 // Widen towards the best cost found (reached, it confirms by
-                // construction); at most 1.5x per step keeps graphs small.
-                cap = b.0.min(1.5 * cap);
+                // construction); at most 3x the margin per step keeps
+                // graphs small.
+                cap = b.0.min(c_free + 3.0 * (cap - c_free));
                 continue;
             }
             // No solution at this cap. Infeasible: widen. Numerical trouble

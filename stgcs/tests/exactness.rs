@@ -21,7 +21,7 @@ const W: [f64; 3] = [200.0, 200.0, 60.0];
 /// strict (the oracle flying a leg means the planner must solve it), but
 /// rounding is a heuristic: on the legs where the oracle's trajectory is
 /// already optimal (a slow straight line to a window opening), the best of
-/// the sampled paths has been seen up to 0.47 % above it. 0.5 % is the
+/// the sampled paths has been seen up to 0.33–0.47 % above it. 0.5 % is the
 /// tolerance the issue set for the independently solved reference legs.
 const ROUNDING_TOL: f64 = 0.005;
 

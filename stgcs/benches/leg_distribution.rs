@@ -1,0 +1,108 @@
+//! Per-leg plan times on the paper worlds and the generated cities, one
+//! thread, release: for each world, legs from a fixed sample of agents'
+//! starts to every task; prints the median, 95th percentile and max of the
+//! whole leg (pruning, relaxation, rounding), with the sets and edges of
+//! the solved graphs, and the worst legs. `cargo bench -p stgcs --bench
+//! leg_distribution [-- WORLD.toml ...]`.
+//! Targets (issue 12): median <= 30 ms, p95 <= 200 ms, max <= 1 s.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use stgcs::{Departure, PlanStatus, Planner, PlannerSettings, Target, WorldGraph};
+
+fn pct(v: &[f64], q: f64) -> f64 {
+    let i = ((v.len() as f64 - 1.0) * q).round() as usize;
+    v[i]
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| a.ends_with(".toml"))
+        .collect();
+    let worlds: Vec<String> = if args.is_empty() {
+        [
+            "paper-exp1.toml",
+            "paper-exp2.toml",
+            "city-10x30.toml",
+            "city-20x60.toml",
+        ]
+        .iter()
+        .map(|f| format!("{}/../configs/{f}", env!("CARGO_MANIFEST_DIR")))
+        .collect()
+    } else {
+        args
+    };
+    // At most this many agents' starts per world (the first ones).
+    const AGENTS: usize = 3;
+    for path in worlds {
+        let sc = scenario::Scenario::load(&path).expect("scenario");
+        let mut times = Vec::new();
+        let mut rows = Vec::new();
+        let (mut sets, mut edges, mut solved) = (Vec::new(), Vec::new(), 0);
+        let mut graphs: Vec<(f64, Arc<WorldGraph>)> = Vec::new();
+        for a in 0..sc.agents.len().min(AGENTS) {
+            let r = sc.agents[a].radius;
+            let g = match graphs.iter().find(|(gr, _)| *gr == r) {
+                Some((_, g)) => g.clone(),
+                None => {
+                    let g = Arc::new(WorldGraph::build(&sc, r).unwrap());
+                    graphs.push((r, g.clone()));
+                    g
+                }
+            };
+            let p = Planner::new(g, PlannerSettings::from_scenario(&sc, a)).unwrap();
+            let dep = Departure {
+                position: sc.agents[a].start,
+                time: 0.0,
+            };
+            for t in &sc.tasks {
+                let t0 = Instant::now();
+                let leg = p.plan_with_problem(&dep, &Target::from_task(t));
+                let ms = t0.elapsed().as_secs_f64() * 1e3;
+                times.push(ms);
+                sets.push(leg.plan.num_sets);
+                edges.push(leg.plan.num_edges);
+                solved += (leg.plan.status == PlanStatus::Solved) as usize;
+                rows.push((
+                    ms,
+                    a,
+                    t.name.clone(),
+                    leg.plan.num_sets,
+                    leg.plan.num_edges,
+                    leg.plan.cost,
+                ));
+            }
+        }
+        let mut s = times.clone();
+        s.sort_by(f64::total_cmp);
+        let mut ns = sets.clone();
+        ns.sort();
+        let mut ne = edges.clone();
+        ne.sort();
+        let g = &graphs[0].1;
+        println!(
+            "{}: graph {} sets {} contacts (built {:.0} ms); {} legs, {} solved; leg ms median {:.1} p95 {:.1} max {:.1}; solved-graph sets median {} max {}, edges median {} max {}",
+            sc.mission.name,
+            g.num_sets(),
+            g.contacts().len(),
+            g.build_ms(),
+            s.len(),
+            solved,
+            pct(&s, 0.5),
+            pct(&s, 0.95),
+            s[s.len() - 1],
+            ns[ns.len() / 2],
+            ns[ns.len() - 1],
+            ne[ne.len() / 2],
+            ne[ne.len() - 1]
+        );
+        rows.sort_by(|a, b| b.0.total_cmp(&a.0));
+        for (ms, a, t, ns, ne, c) in rows.iter().take(3) {
+            println!(
+                "   slowest: agent {a} -> {t}: {ms:.0} ms, {ns} sets, {ne} edges, cost {c:.3}"
+            );
+        }
+    }
+}
