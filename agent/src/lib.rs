@@ -35,6 +35,8 @@
 
 mod config;
 mod error;
+mod guard;
+mod inbox;
 mod node;
 mod planner;
 mod runtime;
@@ -46,7 +48,9 @@ pub use cbba_results::{
 };
 pub use config::{AgentConfig, Args};
 pub use error::{AgentError, Result};
+pub use guard::{max_bid, InputLimits, DEFAULT_CLOCK_SLACK_MS};
+pub use inbox::{Inbox, InboxStats};
 pub use node::{Action, Event, Node, NodeConfig, NodeCounters};
 pub use runtime::run;
-pub use transport::{zenoh_config, Inbound, Transport};
+pub use transport::{publish_limit, zenoh_config, Inbound, Transport};
 pub use wire::{Gossip, Keys, Reject, StateMessage, MAX_MESSAGE_BYTES, WIRE_VERSION};

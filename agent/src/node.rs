@@ -36,13 +36,15 @@
 //! are re-auctioned. A token that vanishes while the peer was unheard
 //! (never, or for `split_after / 2`) means *unreachable*: the far side of
 //! a partition finishing. A token that comes back, or a message counted
-//! above the time the token went (counters start at unix milliseconds), is
-//! a *restart*. A peer unheard, directly or by gossip, for `split_after`
+//! above the time the token went (counters follow unix milliseconds), is
+//! a *restart*: a new incarnation, or the same process back after a lease
+//! expiry or link flap; either way it is alive again. A peer unheard, directly or by gossip, for `split_after`
 //! (counted from the start for a peer never heard) is *unreachable*:
 //! treated as dead for the auction, status `Split`. Hearing it undoes that.
 //! Silence decides, not slowness: a planning agent still publishes.
 
-use crate::wire::{Gossip, StateMessage, WIRE_VERSION};
+use crate::guard::InputLimits;
+use crate::wire::{Gossip, Reject, StateMessage, WIRE_VERSION};
 use cbba::{CbbaAgent, CbbaMessage};
 use cbba_results::AgentStatus;
 use std::collections::BTreeSet;
@@ -68,6 +70,8 @@ pub struct NodeConfig {
     pub split_after: Duration,
     /// Longest wait after agreement for peers to learn it (`--linger`, default 2 s).
     pub linger: Duration,
+    /// Bounds on counters and bids beyond the codec's checks (issue 13).
+    pub limits: InputLimits,
 }
 
 impl NodeConfig {
@@ -88,6 +92,7 @@ impl NodeConfig {
             quiet: Duration::from_millis(scenario.comms.quiet_ms),
             split_after,
             linger,
+            limits: InputLimits::from_scenario(scenario),
         }
     }
 
@@ -106,7 +111,7 @@ impl NodeConfig {
         if self.split_after.is_zero() {
             return Err("split_after must be positive".into());
         }
-        Ok(())
+        self.limits.validate()
     }
 }
 
@@ -174,8 +179,12 @@ struct InFlight {
 pub struct NodeCounters {
     /// Valid state messages processed.
     pub received: u64,
-    /// Messages dropped as invalid, foreign or from unknown ids.
+    /// Messages dropped as invalid, foreign or from unknown ids (all reasons).
     pub rejected: u64,
+    /// Of `rejected`: a counter, timestamp or gossip counter above our clock + slack.
+    pub rejected_ahead: u64,
+    /// Of `rejected`: a bid above the scenario's largest.
+    pub rejected_bid: u64,
     /// Messages from agents that are not neighbours.
     pub ignored: u64,
     /// Builds finished and adopted.
@@ -221,6 +230,8 @@ pub struct Node {
     told: (bool, bool, bool),
     finish: Option<AgentStatus>,
     counters: NodeCounters,
+    /// The latest time given to the node (counters follow it when publishing).
+    clock: Instant,
 }
 
 impl Node {
@@ -248,6 +259,7 @@ impl Node {
             told: (false, false, true),
             finish: None,
             counters: NodeCounters::default(),
+            clock: start,
             cbba,
             start,
             unix_start_ms,
@@ -259,6 +271,7 @@ impl Node {
     /// bidding, and start the first build.
     pub fn start(&mut self, now: Instant) -> Vec<Action> {
         let mut out = Vec::new();
+        self.clock = self.clock.max(now);
         self.pump(now, &mut out);
         out.push(self.publish());
         out
@@ -290,6 +303,7 @@ impl Node {
         if self.finish.is_some() {
             return out;
         }
+        self.clock = self.clock.max(now);
         let publish = match event {
             Event::State { src, bytes } => self.on_state(src, &bytes, now, &mut out),
             Event::Alive { id, present } => self.on_liveliness(id, present, now, &mut out),
@@ -306,6 +320,7 @@ impl Node {
         if self.finish.is_some() {
             return out;
         }
+        self.clock = self.clock.max(now);
         self.check_membership(now, &mut out);
         self.after(now, true, &mut out);
         out
@@ -388,22 +403,30 @@ impl Node {
 
     fn on_state(&mut self, src: usize, bytes: &[u8], now: Instant, out: &mut Vec<Action>) -> bool {
         let c = &self.cfg;
-        let msg = match StateMessage::decode(bytes, src, c.mission_hash, c.n, c.n_tasks) {
+        let msg = match StateMessage::decode(bytes, src, c.mission_hash, c.n, c.n_tasks)
+            .and_then(|m| c.limits.check(&m, self.unix_ms(now)).map(|()| m))
+        {
             Ok(m) => m,
             Err(e) => {
                 self.counters.rejected += 1;
+                match e {
+                    Reject::AheadOfClock { .. } => self.counters.rejected_ahead += 1,
+                    Reject::BidTooHigh { .. } => self.counters.rejected_bid += 1,
+                    _ => {}
+                }
                 debug!(src, "rejected: {e}");
                 return false;
             }
         };
         self.counters.received += 1;
         if let Liveness::Vanished(at_ms) = self.liveness[src] {
-            // Counters start at the process's unix milliseconds and grow
-            // ~10/s, so a counter above the vanishing time is a new
-            // incarnation whose token came before the old one's deletion;
-            // anything else is a late message of the old one: no revival.
+            // Counters follow the sender's unix milliseconds, so a counter
+            // above the vanishing time was sent after it: a new incarnation
+            // (whose token came before the old one's deletion) or the same
+            // process after a lease expiry or link flap, alive either way;
+            // anything else is a late message from before: no revival.
             if msg.cbba.counter > at_ms {
-                info!(agent = src, "messages of a restarted peer: alive");
+                info!(agent = src, "a message sent after its token went: alive");
                 self.liveness[src] = Liveness::Present;
                 self.restarted.insert(src);
                 self.finished.remove(&src);
@@ -668,8 +691,11 @@ impl Node {
         }
     }
 
-    /// Our next message (increments the CBBA counter).
+    /// Our next message: counter max(previous + 1, unix ms now), so
+    /// counters follow the clock (see [`crate::guard`]).
     fn publish(&mut self) -> Action {
+        let floor = self.unix_ms(self.clock).saturating_sub(1);
+        self.cbba.set_counter_floor(floor);
         let cbba = self.cbba.message();
         let digest = cbba.digest();
         let bidding = self.bidding();

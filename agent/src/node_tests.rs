@@ -3,6 +3,7 @@
 //! messages go from one node's `Publish` to another's `step`.
 
 use super::*;
+use crate::guard::DEFAULT_CLOCK_SLACK_MS;
 use cbba::{AnyScorer, Scorer};
 use scenario::Scenario;
 
@@ -459,7 +460,7 @@ fn token_back_is_a_restart_and_the_peer_rejoins() {
     assert_eq!(peers[0].node.dead(), vec![2]);
     // A new incarnation of agent 2: counters from a later unix time.
     now += ms(500);
-    let mut c = Peer::incarnation(&s, 2, now, UNIX0 + 10_000);
+    let mut c = Peer::incarnation(&s, 2, now, UNIX0 + 1_000);
     c.start(now);
     peers[0].alive(2, true, now);
     assert!(peers[0].node.dead().is_empty(), "token back: alive");
@@ -478,19 +479,20 @@ fn messages_above_the_vanishing_time_revive_a_peer_late_messages_do_not() {
     let now = t0 + ms(100);
     exchange(&mut peers, now);
     let old = peers[2].last().clone();
-    peers[0].alive(2, false, now);
+    // The token goes a lease after the last message was sent.
+    peers[0].alive(2, false, now + ms(50));
     assert_eq!(peers[0].node.dead(), vec![2]);
     // A late message of the old incarnation: still dead.
     let mut late = old.clone();
     late.cbba.counter += 1;
     late.cbba.s[2] = late.cbba.counter;
     late.gossip[2].counter = late.cbba.counter;
-    peers[0].hear(&late, now + ms(10));
+    peers[0].hear(&late, now + ms(60));
     assert_eq!(peers[0].node.dead(), vec![2]);
     // A message counted above the vanishing time: a restart.
-    let mut c = Peer::incarnation(&s, 2, now, UNIX0 + 60_000);
+    let mut c = Peer::incarnation(&s, 2, now, UNIX0 + 1_000);
     c.start(now);
-    peers[0].hear(c.last(), now + ms(20));
+    peers[0].hear(c.last(), now + ms(70));
     assert!(peers[0].node.dead().is_empty());
     assert_eq!(peers[0].node.restarted(), vec![2]);
 }
@@ -631,4 +633,146 @@ fn quiet_period_end_is_a_wake_up_time() {
     assert_eq!(p.node.wake_at(t0 + ms(60)), Some(t0 + ms(1050)));
     assert_eq!(p.node.wake_at(t0 + ms(1100)), None, "not in the past");
     let _ = p.scorer.stats();
+}
+
+// ---- input hardening (issue 13) ---------------------------------------
+
+#[test]
+fn counters_follow_the_clock_and_never_run_ahead_of_it() {
+    let t0 = Instant::now();
+    let (_s, mut peers) = three(t0);
+    let now = run_to_end(&mut peers, t0, Duration::from_secs(10));
+    for p in &peers {
+        for m in &p.sent {
+            assert!(m.cbba.counter >= UNIX0, "counters start at the clock");
+        }
+        let last = p.last().cbba.counter;
+        // Published at most at `now`: the counter is the clock then, give or
+        // take the publications within one millisecond.
+        let clock = UNIX0 + (now - t0).as_millis() as u64;
+        assert!(
+            last >= clock - 100 && last <= clock + 10,
+            "{last} vs {clock}"
+        );
+        assert_eq!(p.node.counters().rejected, 0, "honest peers pass the guard");
+    }
+}
+
+#[test]
+fn honest_bids_stay_below_the_scenario_bound() {
+    let t0 = Instant::now();
+    let (s, mut peers) = three(t0);
+    run_to_end(&mut peers, t0, Duration::from_secs(10));
+    let bound = InputLimits::from_scenario(&s).max_bid;
+    assert_eq!(bound, 50.0, "warping: the largest reward");
+    for p in &peers {
+        for m in &p.sent {
+            assert!(m.cbba.y.iter().all(|&y| y <= bound), "{:?}", m.cbba.y);
+        }
+        assert!(p.node.cbba().y().iter().any(|&y| y > 0.0));
+    }
+}
+
+#[test]
+fn a_forged_huge_counter_is_rejected_and_the_real_sender_still_counts() {
+    let t0 = Instant::now();
+    let (_s, mut peers) = three(t0);
+    let now = t0 + ms(100);
+    exchange(&mut peers, now);
+    let digest = peers[0].node.cbba().digest();
+    // Agent 1's key, a counter pinned near 2^64, every task claimed.
+    let mut forged = peers[1].last().clone();
+    forged.cbba.counter = u64::MAX - 1;
+    let forged = forged.sealed();
+    peers[0].hear(&forged, now);
+    let c = peers[0].node.counters();
+    assert_eq!((c.rejected, c.rejected_ahead), (1, 1));
+    assert_eq!(peers[0].node.cbba().digest(), digest, "changed nothing");
+    // The forger's best in-bounds try: just at the edge of the slack.
+    let mut edge = peers[1].last().clone();
+    edge.cbba.counter = UNIX0 + 100 + DEFAULT_CLOCK_SLACK_MS + 1;
+    peers[0].hear(&edge.sealed(), now);
+    assert_eq!(peers[0].node.counters().rejected_ahead, 2);
+    // Agent 1's real messages still count, and the team finishes.
+    let received = peers[0].node.counters().received;
+    let end = run_to_end(&mut peers, now, Duration::from_secs(10));
+    assert!(peers[0].node.counters().received > received);
+    for p in &peers {
+        assert_eq!(p.finish, Some(AgentStatus::Done), "ended at {:?}", end - t0);
+    }
+}
+
+#[test]
+fn forged_gossip_about_a_third_agent_ahead_of_the_clock_is_rejected() {
+    let t0 = Instant::now();
+    let (_s, mut peers) = three(t0);
+    let now = t0 + ms(100);
+    exchange(&mut peers, now);
+    let view = peers[0].node.cbba().timestamps().to_vec();
+    // On agent 1's key, claims about agent 2: a timestamp, then a gossip report.
+    let mut m = peers[1].last().clone();
+    m.cbba.s[2] = u64::MAX;
+    peers[0].hear(&m.sealed(), now);
+    let mut m = peers[1].last().clone();
+    m.gossip[2].counter = UNIX0 + 3_600_000;
+    m.gossip[2].done = true;
+    peers[0].hear(&m.sealed(), now);
+    assert_eq!(peers[0].node.counters().rejected_ahead, 2);
+    assert_eq!(peers[0].node.cbba().timestamps(), &view[..]);
+    // ... and about us: no jump of our own counter.
+    let mut m = peers[1].last().clone();
+    m.cbba.s[0] = u64::MAX - 5;
+    peers[0].hear(&m.sealed(), now);
+    peers[0].tick(now);
+    assert!(peers[0].last().cbba.counter < UNIX0 + 10_000);
+}
+
+#[test]
+fn bids_above_the_bound_are_rejected_and_counted() {
+    let t0 = Instant::now();
+    let (_s, mut peers) = three(t0);
+    let now = t0 + ms(100);
+    exchange(&mut peers, now);
+    let digest = peers[0].node.cbba().digest();
+    let mut m = peers[1].last().clone();
+    m.cbba.counter += 1;
+    m.cbba.y = vec![1e12; 3];
+    m.cbba.z = vec![Some(1); 3];
+    peers[0].hear(&m.sealed(), now);
+    let c = peers[0].node.counters();
+    assert_eq!((c.rejected, c.rejected_bid), (1, 1));
+    assert_eq!(peers[0].node.cbba().digest(), digest);
+}
+
+#[test]
+fn a_peer_dead_on_token_loss_is_revived_by_its_fresh_messages() {
+    // A lease expiry or link flap: the same process, still publishing.
+    let t0 = Instant::now();
+    let (_s, mut peers) = three(t0);
+    let mut now = t0 + ms(100);
+    exchange(&mut peers, now);
+    now += ms(100);
+    exchange(&mut peers, now);
+    peers[0].alive(2, false, now);
+    peers[1].alive(2, false, now);
+    assert_eq!(peers[0].node.dead(), vec![2]);
+    now += ms(200);
+    // Agent 2 never stopped: its next heartbeat is counted after the loss.
+    peers[2].tick(now);
+    let fresh = peers[2].last().clone();
+    peers[0].hear(&fresh, now);
+    peers[1].hear(&fresh, now);
+    assert!(peers[0].node.dead().is_empty(), "revived");
+    assert!(peers[1].node.dead().is_empty(), "revived");
+    run_to_end(&mut peers, now, Duration::from_secs(10));
+    let mut held = std::collections::BTreeMap::new();
+    for (i, p) in peers.iter().enumerate() {
+        assert_eq!(p.finish, Some(AgentStatus::Done));
+        for &j in p.node.cbba().path() {
+            if let Some(other) = held.insert(j, i) {
+                panic!("task {j} in the paths of {other} and {i}");
+            }
+        }
+    }
+    assert_eq!(held.len(), 3, "every task is served once");
 }

@@ -16,6 +16,7 @@
 //! solve runs. It measures the gap between two of its own publications
 //! (`max_publish_gap_ms` in the result).
 
+use crate::inbox::Inbox;
 use crate::node::{Action, Event, Node, NodeConfig};
 use crate::planner::{Commit, Planner, Report};
 use crate::transport::{Inbound, Transport};
@@ -65,7 +66,8 @@ pub async fn run(cfg: AgentConfig, shutdown: impl Future<Output = ()>) -> Result
     })?;
 
     let (in_tx, mut in_rx) = mpsc::unbounded_channel();
-    let transport = Transport::open(&cfg, &keys, in_tx).await?;
+    let inbox = Inbox::new(scenario.agents.len());
+    let transport = Transport::open(&cfg, &keys, inbox.clone(), in_tx).await?;
     let (net, mut net_rx) = Netem::<Vec<u8>>::new(
         cfg.netem.clone(),
         scenario.mission.seed,
@@ -105,18 +107,19 @@ pub async fn run(cfg: AgentConfig, shutdown: impl Future<Output = ()>) -> Result
         let actions = tokio::select! {
             _ = &mut shutdown => node.stop(AgentStatus::Interrupted),
             _ = tokio::time::sleep_until(deadline) => node.stop(AgentStatus::Timeout),
-            Some(inbound) = in_rx.recv() => match inbound {
-                Inbound::State { key_id, bytes } => {
+            _ = inbox.ready() => {
+                for _ in 0..inbox.take_rejected() {
+                    node.reject();
+                }
+                // One message per turn: the other branches stay served.
+                if let Some((key_id, bytes)) = inbox.take() {
                     if node.admit(key_id) {
                         net.push(key_id, bytes);
                     }
-                    Vec::new()
                 }
-                Inbound::BadKey(key) => {
-                    node.reject();
-                    tracing::debug!(%key, "state sample on a key without an agent id");
-                    Vec::new()
-                }
+                Vec::new()
+            }
+            Some(inbound) = in_rx.recv() => match inbound {
                 Inbound::Alive { id, present } => {
                     node.step(Event::Alive { id, present }, Instant::now())
                 }
@@ -156,6 +159,14 @@ pub async fn run(cfg: AgentConfig, shutdown: impl Future<Output = ()>) -> Result
         finished = d.carry(actions).await;
     };
     info!(?status, after_s = start.elapsed().as_secs_f64(), "stopping");
+    let nc = node.counters();
+    info!(
+        rejected = nc.rejected,
+        ahead_of_clock = nc.rejected_ahead,
+        bid_above_bound = nc.rejected_bid,
+        superseded_in_inbox = inbox.stats().superseded,
+        "input hardening"
+    );
     d.planner.abandon_all();
     let commit = d.final_commit(&node, status, &mut reports).await;
     let ns = net.stats();

@@ -1,8 +1,10 @@
 //! The zenoh side: one peer session, publishers for state and plan, a
 //! subscriber on every agent's state, a liveliness token and a liveliness
-//! subscriber. Samples are forwarded raw to the runtime loop.
+//! subscriber. State samples go raw into the [`Inbox`] (latest per
+//! sender), liveliness changes to the runtime loop.
 
-use crate::wire::Keys;
+use crate::inbox::Inbox;
+use crate::wire::{Keys, MAX_MESSAGE_BYTES};
 use crate::{AgentConfig, AgentError, Result};
 use tokio::sync::mpsc;
 use zenoh::liveliness::LivelinessToken;
@@ -14,15 +16,22 @@ use zenoh::Session;
 /// Longest wait for each step of [`Transport::close`].
 pub const CLOSE_LIMIT: std::time::Duration = std::time::Duration::from_millis(25);
 
-/// What the transport hands to the loop.
+/// Room for zenoh's own headers above [`MAX_MESSAGE_BYTES`] in its
+/// defragmentation limit.
+const ZENOH_HEADROOM: usize = 4096;
+
+/// What the transport hands to the loop besides state samples.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Inbound {
-    /// A sample on `cbba/<mission>/state/<key_id>` (not ours).
-    State { key_id: usize, bytes: Vec<u8> },
-    /// A sample on a state key that has no agent id.
-    BadKey(String),
     /// A liveliness token appeared (`present`) or vanished.
     Alive { id: usize, present: bool },
+}
+
+/// How long one publication may block on a slow peer (zenoh's
+/// `block/wait_before_close`: that peer's link is closed after it, and the
+/// peer reconnects): the heartbeat, within 100 ms..1 s.
+pub fn publish_limit(heartbeat_ms: u64) -> std::time::Duration {
+    std::time::Duration::from_millis(heartbeat_ms.clamp(100, 1000))
 }
 
 /// The open session and its declared entities.
@@ -50,7 +59,10 @@ pub(crate) fn clean(e: impl std::fmt::Display) -> String {
 
 /// The zenoh configuration of an agent: peer mode, multicast scouting off,
 /// explicit endpoints, no start-up wait, fast connect retries (peers start
-/// at different times).
+/// at different times), messages above the codec's limit dropped by zenoh
+/// (`transport/link/rx/max_message_size`, default 1 GiB), and a blocked
+/// publication bounded by [`publish_limit`] (put is synchronous in zenoh
+/// 1.x, so a tokio timeout around it could not cut it).
 pub fn zenoh_config(cfg: &AgentConfig) -> Result<zenoh::Config> {
     let mut c = zenoh::Config::default();
     let json = |v: &Vec<String>| serde_json::to_string(v).unwrap_or_else(|_| "[]".into());
@@ -66,6 +78,16 @@ pub fn zenoh_config(cfg: &AgentConfig) -> Result<zenoh::Config> {
             "connect/retry",
             "{period_init_ms: 100, period_max_ms: 1000, period_increase_factor: 2}".to_string(),
         ),
+        (
+            "transport/link/rx/max_message_size",
+            (MAX_MESSAGE_BYTES + ZENOH_HEADROOM).to_string(),
+        ),
+        (
+            "transport/link/tx/queue/congestion_control/block/wait_before_close",
+            publish_limit(cfg.scenario.comms.heartbeat_ms)
+                .as_micros()
+                .to_string(),
+        ),
     ] {
         c.insert_json5(key, &value)
             .map_err(|e| zerr(&format!("config {key} = {value}"), e))?;
@@ -74,10 +96,12 @@ pub fn zenoh_config(cfg: &AgentConfig) -> Result<zenoh::Config> {
 }
 
 impl Transport {
-    /// Opens the session and declares everything; inbound samples go to `tx`.
+    /// Opens the session and declares everything; state samples go to
+    /// `inbox`, liveliness changes to `tx`.
     pub async fn open(
         cfg: &AgentConfig,
         keys: &Keys,
+        inbox: Inbox,
         tx: mpsc::UnboundedSender<Inbound>,
     ) -> Result<Transport> {
         let me = cfg.id;
@@ -98,19 +122,18 @@ impl Transport {
             .await
             .map_err(|e| zerr("declare plan publisher", e))?;
         let k = keys.clone();
-        let t = tx.clone();
         let state_sub = session
             .declare_subscriber(keys.state_all())
             .callback(move |sample| {
                 let key = sample.key_expr().as_str();
                 match k.id_of("state", key) {
                     Some(id) if id == me => {}
-                    Some(key_id) => {
-                        let bytes = sample.payload().to_bytes().into_owned();
-                        let _ = t.send(Inbound::State { key_id, bytes });
-                    }
+                    // Not even copied: the inbox only counts it.
+                    Some(_) if sample.payload().len() > MAX_MESSAGE_BYTES => inbox.reject(),
+                    Some(key_id) => inbox.put(key_id, sample.payload().to_bytes().into_owned()),
                     None => {
-                        let _ = t.send(Inbound::BadKey(key.to_string()));
+                        tracing::debug!(%key, "state sample on a key without an agent id");
+                        inbox.reject();
                     }
                 }
             })

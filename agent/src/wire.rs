@@ -85,6 +85,15 @@ pub enum Reject {
     Gossip { got: usize, expected: usize },
     #[error("own gossip entry does not match the message")]
     OwnGossip,
+    #[error("{field} of agent {agent} is {counter}, above the receiver's clock + slack ({limit})")]
+    AheadOfClock {
+        field: &'static str,
+        agent: usize,
+        counter: u64,
+        limit: u64,
+    },
+    #[error("bid {bid} on task {task} is above the largest the scenario permits ({max})")]
+    BidTooHigh { task: usize, bid: f64, max: f64 },
 }
 
 /// Key expressions of one mission.
@@ -181,6 +190,23 @@ impl StateMessage {
         }
         msg.validate(key_id, mission_hash, n_agents, n_tasks)?;
         Ok(msg)
+    }
+
+    /// Makes the sender's stamp, the digest and the sender's own gossip
+    /// entry consistent with `cbba` after an edit (tests and tools that
+    /// craft messages; a forger can do the same, which is why
+    /// [`crate::InputLimits`] bounds what such a message may claim).
+    pub fn sealed(mut self) -> StateMessage {
+        let k = self.cbba.sender;
+        if let Some(s) = self.cbba.s.get_mut(k) {
+            *s = self.cbba.counter;
+        }
+        self.digest = self.cbba.digest();
+        if let Some(g) = self.gossip.get_mut(k) {
+            g.counter = self.cbba.counter;
+            g.digest = self.digest;
+        }
+        self
     }
 
     /// The checks of [`StateMessage::decode`] after decoding.
