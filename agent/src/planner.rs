@@ -165,6 +165,12 @@ impl Scorer for Cancellable<'_> {
     fn cost_lower_bound(&self, from: &Departure, path: &[usize]) -> Option<f64> {
         self.inner.cost_lower_bound(from, path)
     }
+    /// Solving ahead stops too once cancelled.
+    fn prefetch(&mut self, paths: &[(Departure, Vec<usize>)], threads: usize) {
+        if !self.cancel.load(Ordering::Relaxed) {
+            self.inner.prefetch(paths, threads)
+        }
+    }
     /// A batch (the unit of parallel leg solves) is refused as a whole
     /// once cancelled: the leg boundary of a parallel search.
     fn evaluate_many(

@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 const CITY: &str = "city-slow-first-bids.toml";
 /// Below the slowest first bundle: an agent deaf while it plans would be
 /// declared unreachable by the others.
-const SPLIT_AFTER: f64 = 2.5;
+const SPLIT_AFTER: f64 = 2.0;
 
 #[test]
 fn slow_first_bids_nobody_unreachable_all_done() -> anyhow::Result<()> {
