@@ -9,6 +9,7 @@ mod missions {
     pub mod common;
     pub mod crash;
     pub mod faults;
+    pub mod forgery;
     pub mod harness;
     pub mod paper;
     pub mod partition;
