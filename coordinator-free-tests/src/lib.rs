@@ -45,12 +45,13 @@
 //! duplication 0.2, Gilbert-Elliott bursts, a small ST-GCS world under loss,
 //! a partition that heals and one that never does (status `split`), SIGKILL
 //! mid-auction with and without a restart, a late joiner, a rogue zenoh
-//! publisher, two runs for determinism, and 20 bad-config/bad-argument
-//! cases (exit 2, message naming the field). Measured on the 2-core dev
-//! box with the binary up to date: 40 tests in 27 s of wall time
-//! (`--test-threads 2`), the longest mission paper-exp1 at ~11 s; the same
-//! suite passes at 8 missions at once (12 s), so the timing margins
-//! (quiet periods, split detection) are not tight.
+//! publisher, two runs for determinism, 20 bad-config/bad-argument cases
+//! (exit 2, message naming the field), and a generated city whose first
+//! bundles take seconds: nobody unreachable with `--split-after` below
+//! them, `--timeout` and SIGTERM honoured mid-solve. Measured on the
+//! 2-core dev box with the binary up to date: 45 tests in 29 s of wall
+//! time (`--test-threads 2`, 15 Dec 2026, before the 14-task city), the
+//! longest missions paper-exp1 (~10 s) and the city (12–20 s).
 //!
 //! # No hangs, no orphans
 //!
