@@ -9,10 +9,6 @@ use crate::{
     BoundSource, Departure, NoPlanReason, Plan, PlanStatus, Result, StgcsError, Target, WorldGraph,
 };
 
-/// Relative gap between the rounded cost and the relaxation bound above
-/// which rounding is repeated once with a larger budget.
-const ROUNDING_GAP: f64 = 0.02;
-
 /// Per-agent planner settings (defaults from the scenario's [planner]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlannerSettings {
@@ -131,6 +127,10 @@ pub struct CapAttempt {
 }
 
 const EPS: f64 = 1e-6;
+
+/// Relative gap between the rounded cost and the relaxation bound above
+/// which rounding gets one more round with a larger budget.
+const ROUNDING_GAP: f64 = 0.02;
 
 /// (cost, world-graph set path, control points).
 type Best = (f64, Vec<usize>, Vec<Vec<[f64; 4]>>);
@@ -336,7 +336,7 @@ impl Planner {
                     });
                 }
                 Some((mut prob, map)) => {
-                    // No path, or a wide gap: more rounding from the same
+                    // No path, or a gap above 2 %: more rounding from the same
                     // relaxation (5x the paths and 10x the walks, then, only
                     // while no path is found, 20x and 50x). The exported
                     // problem records the budget that was used.

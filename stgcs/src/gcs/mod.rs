@@ -568,7 +568,7 @@ pub fn solve(p: &GcsProblem) -> GcsResult {
 
 /// [`solve`], also returning sizes and iteration counts.
 pub fn solve_with_stats(p: &GcsProblem) -> (GcsResult, SolveStats) {
-    solve_escalating(p, &[], 0.0)
+    solve_escalating(p, &[], f64::INFINITY)
 }
 
 /// [`solve_with_stats`] that rounds again from the same relaxation (it is
@@ -638,8 +638,10 @@ pub fn solve_escalating(
     let mut fg = rounding::FlowGraph {
         out: vec![Vec::new(); nv],
         to_target: vec![None; nv],
+        source: net.source_point,
         t0: net.source_point[3],
         min_dwell: p.order as f64 * p.min_dt,
+        max_speed: p.max_speed,
         sources: net
             .sources
             .iter()
@@ -648,10 +650,10 @@ pub fn solve_escalating(
             .collect(),
     };
     for (e, f) in net.edges.iter().zip(&built.flow_edge) {
-        fg.out[e.u].push((e.v, f.eval(x), e.junction.time_range()));
+        fg.out[e.u].push((e.v, f.eval(x), e.junction.axis_box()));
     }
     for ((v, q), f) in net.targets.iter().zip(&built.flow_target) {
-        fg.to_target[*v] = Some((f.eval(x), q.time_range()));
+        fg.to_target[*v] = Some((f.eval(x), q.axis_box()));
     }
     let mut paths: Vec<Vec<usize>> = Vec::new();
     let mut seen: BTreeSet<Vec<usize>> = BTreeSet::new();
@@ -686,7 +688,7 @@ pub fn solve_escalating(
             st.repair_solves += repair(p, &net, b, &mut seen, &mut st.restriction_iterations);
         }
         st.budget = budget;
-        // A wide gap earns one more round; no path at all earns every round.
+        // No path earns every round; a gap above `escalate_gap` one round.
         let good = best.as_ref().is_some_and(|b| {
             round > 0
                 || !r.lower_bound.is_finite()
@@ -695,8 +697,6 @@ pub fn solve_escalating(
         if good || round == escalate.len() {
             break;
         }
-        // Not solved, or too far above the bound: more paths from the same
-        // relaxation (it is not solved again).
         budget = escalate[round];
     }
     st.paths = paths.len();

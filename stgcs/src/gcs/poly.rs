@@ -149,12 +149,6 @@ impl Poly {
         (lo, hi)
     }
 
-    /// Bounds on τ from the axis rows (see [`Poly::axis_box`]).
-    pub fn time_range(&self) -> (f64, f64) {
-        let (lo, hi) = self.axis_box();
-        (lo[3], hi[3])
-    }
-
     /// Largest violation of the rows at `x` (≤ 0 inside).
     pub fn violation(&self, x: &[f64; 4]) -> f64 {
         let i = self.ineq.iter().map(|(a, b)| dot(a, x) - b);

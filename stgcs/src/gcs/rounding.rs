@@ -4,10 +4,11 @@
 //! dead ends. A vertex stays visited after backtracking, so one walk costs
 //! O(V + E).
 //!
-//! Walks respect time: a walk carries the earliest time it can be at its
-//! current vertex; a curve lasts at least `min_dwell`, so an edge whose
-//! junction ends before that time, or a target that closes before it,
-//! cannot be next. Without this, walks on spread-out flows wandered back
+//! Walks respect time and speed: a walk carries the earliest time it can
+//! be at its current vertex and a box around where it entered; a curve
+//! lasts at least `min_dwell` and crossing to the next junction takes at
+//! least the boxes' distance over v_max, so an edge whose junction ends
+//! before then, or a target that closes before then, cannot be next. Without this, walks on spread-out flows wandered back
 //! and forth between time slices and every sampled path was infeasible.
 
 use rand::Rng;
@@ -16,18 +17,32 @@ use rand_chacha::ChaCha8Rng;
 /// Adjacency of the relaxed graph: per local vertex the out-edges
 /// (head, flow); `to_target[v]` is the flow into the target from v (None if
 /// v is not a target set); `sources` are (vertex, flow).
-/// An out-edge: (head, flow, time range of the junction).
-pub(crate) type FlowEdge = (usize, f64, (f64, f64));
+/// A 4D axis box (lo, hi) containing a junction or target region.
+pub(crate) type Region = ([f64; 4], [f64; 4]);
+
+/// An out-edge: (head, flow, box of the junction).
+pub(crate) type FlowEdge = (usize, f64, Region);
 
 pub(crate) struct FlowGraph {
     pub out: Vec<Vec<FlowEdge>>,
-    /// (flow, time range of the target inside the set).
-    pub to_target: Vec<Option<(f64, (f64, f64))>>,
+    /// (flow, box of the target inside the set).
+    pub to_target: Vec<Option<(f64, Region)>>,
     pub sources: Vec<(usize, f64)>,
-    /// Time of the source point.
+    /// The source point, and its time.
+    pub source: [f64; 4],
     pub t0: f64,
     /// Shortest possible curve: order × min_dt.
     pub min_dwell: f64,
+    pub max_speed: f64,
+}
+
+/// Spatial distance between two boxes (0 if they meet).
+fn gap(a: &Region, b: &Region) -> f64 {
+    (0..3)
+        .map(|k| (a.0[k] - b.1[k]).max(b.0[k] - a.1[k]).max(0.0))
+        .map(|d| d * d)
+        .sum::<f64>()
+        .sqrt()
 }
 
 /// Where a walk can go next.
@@ -66,9 +81,9 @@ fn pick(c: &[(Step, f64)], rng: Option<&mut ChaCha8Rng>) -> usize {
     }
 }
 
-/// A vertex on the walk (None: the source), the earliest time at it, and
-/// its untried candidates.
-type Frame = (Option<usize>, f64, Vec<(Step, f64)>);
+/// A vertex on the walk (None: the source), the earliest time at it, the
+/// box it was entered in, and its untried candidates.
+type Frame = (Option<usize>, f64, Region, Vec<(Step, f64)>);
 
 /// One walk; `rng = None` gives the greedy (max-flow) path.
 pub(crate) fn walk(g: &FlowGraph, mut rng: Option<&mut ChaCha8Rng>) -> Option<Vec<usize>> {
@@ -78,13 +93,15 @@ pub(crate) fn walk(g: &FlowGraph, mut rng: Option<&mut ChaCha8Rng>) -> Option<Ve
         .iter()
         .map(|&(v, f)| (Step::Vertex(v), f.max(0.0)))
         .collect();
-    // Stack of (vertex, earliest time there, its untried candidates).
-    let mut stack: Vec<Frame> = vec![(None, g.t0, roots)];
+    // Stack of (vertex, earliest time there, entry box, untried candidates).
+    let start = (g.source, g.source);
+    let mut stack: Vec<Frame> = vec![(None, g.t0, start, roots)];
     const TOL: f64 = 1e-7;
-    while let Some((here, t, cand)) = stack.last_mut() {
-        let (here, t) = (*here, *t);
-        // Leaving `here` takes at least one curve (none from the source).
-        let leave = if here.is_some() { t + g.min_dwell } else { t };
+    // Earliest time to leave a vertex entered at `t` in `from` through `to`.
+    let leave =
+        |t: f64, from: &Region, to: &Region| t + g.min_dwell.max(gap(from, to) / g.max_speed);
+    while let Some((here, t, entry, cand)) = stack.last_mut() {
+        let (here, t, entry) = (*here, *t, *entry);
         cand.retain(|c| match c.0 {
             Step::Vertex(v) => !visited[v],
             Step::Target => true,
@@ -97,28 +114,27 @@ pub(crate) fn walk(g: &FlowGraph, mut rng: Option<&mut ChaCha8Rng>) -> Option<Ve
         match cand.remove(i).0 {
             Step::Target => return Some(stack.iter().filter_map(|s| s.0).collect()),
             Step::Vertex(v) => {
-                let enter = match here {
-                    None => t,
+                let (enter, bx) = match here {
+                    None => (t, entry),
                     Some(u) => match g.out[u].iter().find(|e| e.0 == v) {
-                        Some(&(_, _, (lo, hi))) if leave <= hi + TOL => leave.max(lo),
-                        _ => continue,
+                        Some(&(_, _, j)) => (leave(t, &entry, &j).max(j.0[3]), j),
+                        None => continue,
                     },
                 };
                 visited[v] = true;
-                let out_by = enter + g.min_dwell;
                 let mut next: Vec<(Step, f64)> = Vec::new();
-                if let Some((f, (_, hi))) = g.to_target[v] {
-                    if out_by <= hi + TOL {
+                if let Some((f, tb)) = g.to_target[v] {
+                    if leave(enter, &bx, &tb) <= tb.1[3] + TOL {
                         next.push((Step::Target, f.max(0.0)));
                     }
                 }
                 next.extend(
                     g.out[v]
                         .iter()
-                        .filter(|e| out_by <= e.2 .1 + TOL)
+                        .filter(|e| leave(enter, &bx, &e.2) <= e.2 .1[3] + TOL)
                         .map(|&(u, f, _)| (Step::Vertex(u), f.max(0.0))),
                 );
-                stack.push((Some(v), enter, next));
+                stack.push((Some(v), enter, bx, next));
             }
         }
     }
