@@ -45,6 +45,17 @@ pub struct Args {
     /// After agreement, keep answering for at most this long so peers learn it.
     #[arg(long, value_name = "SECONDS", default_value_t = 2.0)]
     pub linger: f64,
+    /// Threads solving candidate legs in one bundle build (1..=256). Default:
+    /// the host's cores shared among the scenario's agents, at least 1.
+    /// Bundles and bids do not depend on it.
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+}
+
+/// The `--threads` default: the cores shared evenly among `agents`.
+fn default_threads(agents: usize) -> usize {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    cbba::BundleSettings::threads_for(cores, agents)
 }
 
 /// Everything [`crate::run`] needs, resolved and validated.
@@ -68,6 +79,8 @@ pub struct AgentConfig {
     pub split_after: Duration,
     /// Longest wait after agreement for peers to learn it. Default 2 s.
     pub linger: Duration,
+    /// Leg-solving threads per bundle build (see `Args::threads`).
+    pub threads: usize,
 }
 
 impl Args {
@@ -126,6 +139,9 @@ impl Args {
             timeout: secs("--timeout", self.timeout)?,
             split_after: secs("--split-after", self.split_after)?,
             linger: secs("--linger", self.linger)?,
+            threads: self
+                .threads
+                .unwrap_or_else(|| default_threads(scenario.agents.len())),
             scenario,
         };
         config.validate()?;
@@ -146,6 +162,7 @@ impl AgentConfig {
             timeout: 120.0,
             split_after: 8.0,
             linger: 2.0,
+            threads: None,
         };
         let mut c = AgentConfig {
             scenario,
@@ -157,6 +174,7 @@ impl AgentConfig {
             timeout: Duration::from_secs_f64(args.timeout),
             split_after: Duration::from_secs_f64(args.split_after),
             linger: Duration::from_secs_f64(args.linger),
+            threads: 1,
         };
         c.netem = NetemSpec::default().apply(c.scenario.netem.as_ref())?;
         let port = c.scenario.comms.base_port as usize;
@@ -184,6 +202,12 @@ impl AgentConfig {
                     crate::transport::clean(e)
                 ),
             })?;
+        }
+        if !(1..=256).contains(&self.threads) {
+            return Err(AgentError::Arg {
+                flag: "--threads".into(),
+                message: format!("{} is not in 1..=256", self.threads),
+            });
         }
         if self.split_after.is_zero() || self.timeout.is_zero() {
             return Err(AgentError::Arg {

@@ -57,7 +57,9 @@ pub async fn run(cfg: AgentConfig, shutdown: impl Future<Output = ()>) -> Result
         netem = ?cfg.netem,
         "starting"
     );
-    let mut cbba = CbbaAgent::new(cbba::AgentConfig::from_scenario(scenario, me)?)?;
+    let mut cbba_cfg = cbba::AgentConfig::from_scenario(scenario, me)?;
+    cbba_cfg.bundle.threads = cfg.threads;
+    let mut cbba = CbbaAgent::new(cbba_cfg)?;
     cbba.set_counter_floor(unix_start);
     let node_cfg = NodeConfig::from_scenario(scenario, me, cfg.split_after, cfg.linger);
     node_cfg.validate().map_err(|message| AgentError::Arg {

@@ -74,6 +74,19 @@ fn defaults_follow_the_scenario() {
     assert_eq!(c.out, PathBuf::from("out/cfg-test"));
     assert_eq!(c.timeout.as_secs(), 120);
     assert_eq!(c.split_after.as_secs(), 8);
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    assert_eq!(
+        c.threads,
+        (cores / 3).clamp(1, 256),
+        "cores shared by 3 agents"
+    );
+    assert_eq!(
+        args(&["--id", "1", "--threads", "2"])
+            .into_config()
+            .unwrap()
+            .threads,
+        2
+    );
     assert_eq!(c.netem.loss, 0.1);
     assert_eq!(c.netem.partitions.len(), 1);
 }
@@ -116,6 +129,7 @@ fn explicit_endpoints_and_errors() {
         (vec!["--id", "3"], "--id 3"),
         (vec!["--id", "0", "--netem", "jitter=soon"], "jitter=soon"),
         (vec!["--id", "0", "--split-after", "NaN"], "--split-after"),
+        (vec!["--id", "0", "--threads", "0"], "--threads"),
         (vec!["--id", "0", "--connect", "127.0.0.1"], "--connect"),
     ] {
         let e = args(&extra).into_config().expect_err("invalid").to_string();
