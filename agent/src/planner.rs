@@ -39,6 +39,8 @@ pub struct Commit {
     pub legs: Vec<LegResult>,
     /// The scorer's counters when it was made.
     pub stats: ScorerStats,
+    /// Bundle-building counters (candidates, solved, pruned) then.
+    pub bundle_stats: cbba::BundleStats,
 }
 
 /// What the worker sends back.
@@ -331,5 +333,6 @@ fn commit(scenario: &Scenario, agent: &CbbaAgent, scorer: &mut AnyScorer) -> Com
         finish_time,
         legs,
         stats: scorer.stats(),
+        bundle_stats: agent.bundle_stats(),
     }
 }

@@ -189,6 +189,9 @@ pub async fn run(cfg: AgentConfig, shutdown: impl Future<Output = ()>) -> Result
         cache_hits: commit.as_ref().map_or(0, |c| c.stats.cache_hits),
         builds: nc.builds,
         builds_abandoned: nc.abandoned,
+        bid_candidates: commit.as_ref().map_or(0, |c| c.bundle_stats.candidates),
+        bid_solved: commit.as_ref().map_or(0, |c| c.bundle_stats.solved),
+        bid_pruned: commit.as_ref().map_or(0, |c| c.bundle_stats.pruned),
     };
     let result = result(&cfg, &node, status, commit, counters, d.max_gap, start);
     let plan = serde_json::to_vec(&result.legs).unwrap_or_default();
@@ -327,6 +330,7 @@ fn result(
         finish_time: 0.0,
         legs: vec![],
         stats: Default::default(),
+        bundle_stats: Default::default(),
     });
     let agent = &scenario.agents[cfg.id];
     AgentResult {

@@ -295,6 +295,9 @@ fn two_processes_agree_and_count_hostile_messages() {
         assert!(first <= x.converged_after_s && x.converged_after_s <= agreed);
         assert!(agreed <= x.wall_time_s);
         assert!(x.counters.builds >= 1);
+        let c = &x.counters;
+        assert!(c.bid_candidates > 0, "{c:?}");
+        assert_eq!(c.bid_candidates, c.bid_solved + c.bid_pruned, "{c:?}");
     }
 }
 

@@ -91,6 +91,17 @@ pub struct Counters {
     /// Bundle builds abandoned because a newer message made them stale.
     #[serde(default)]
     pub builds_abandoned: u64,
+    /// (task, insertion position) candidates considered by bundle building,
+    /// over every build of the committed state's agent.
+    #[serde(default)]
+    pub bid_candidates: u64,
+    /// Of `bid_candidates`: evaluated (their legs solved or cached).
+    #[serde(default)]
+    pub bid_solved: u64,
+    /// Of `bid_candidates`: pruned unevaluated, as their optimistic score
+    /// could not win (`bid_candidates = bid_solved + bid_pruned`).
+    #[serde(default)]
+    pub bid_pruned: u64,
 }
 
 /// Everything one agent reports (`<out>/agent-<id>.json`).
