@@ -6,6 +6,7 @@
 //! verified trajectory and a lower bound below its cost. Where the planner
 //! says infeasible, it says why.
 
+mod common;
 mod gcs_oracle;
 
 use std::sync::Arc;
@@ -274,35 +275,9 @@ fn random_worlds_planner_at_most_the_oracle_c() {
     run(3, 12, 10);
 }
 
-/// All simple source→target paths of a problem (up to `max_len` sets).
-fn all_paths(p: &stgcs::GcsProblem, max_len: usize) -> Vec<Vec<usize>> {
-    let mut adj = vec![Vec::new(); p.sets.len()];
-    for &(u, v) in &p.edges {
-        adj[u].push(v);
-    }
-    let mut res = Vec::new();
-    let mut stack: Vec<Vec<usize>> = p.source.sets.iter().map(|&s| vec![s]).collect();
-    while let Some(path) = stack.pop() {
-        let u = *path.last().unwrap();
-        if p.target.sets.contains(&u) {
-            res.push(path.clone());
-        }
-        if path.len() < max_len {
-            for &v in &adj[u] {
-                if !path.contains(&v) {
-                    let mut q = path.clone();
-                    q.push(v);
-                    stack.push(q);
-                }
-            }
-        }
-    }
-    res
-}
-
 /// The exact optimum of a small problem: every path's restriction.
 fn optimum(p: &stgcs::GcsProblem, max_len: usize) -> f64 {
-    all_paths(p, max_len)
+    common::all_paths(p, max_len)
         .iter()
         .filter_map(|path| stgcs::solve_restriction(p, path).map(|(c, _)| c))
         .fold(f64::INFINITY, f64::min)

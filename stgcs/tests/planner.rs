@@ -4,8 +4,6 @@
 
 mod common;
 
-use std::collections::BTreeSet;
-
 use common::{planner, world, PAPER, TIME_ONLY};
 use stgcs::{verify, Departure, PlanStatus, Target};
 
@@ -282,45 +280,8 @@ reward = 1.0
     );
 }
 
-/// All simple source→target paths of a problem (up to `max_len` sets).
-fn paths(p: &stgcs::GcsProblem, max_len: usize) -> Vec<Vec<usize>> {
-    let n = p.sets.len();
-    let mut out_adj = vec![Vec::new(); n];
-    for &(u, v) in &p.edges {
-        out_adj[u].push(v);
-    }
-    let targets: BTreeSet<usize> = p.target.sets.iter().copied().collect();
-    let mut res = Vec::new();
-    fn dfs(
-        u: usize,
-        adj: &[Vec<usize>],
-        t: &BTreeSet<usize>,
-        path: &mut Vec<usize>,
-        res: &mut Vec<Vec<usize>>,
-        max_len: usize,
-    ) {
-        if t.contains(&u) {
-            res.push(path.clone());
-        }
-        if path.len() >= max_len {
-            return;
-        }
-        for &v in &adj[u] {
-            if !path.contains(&v) {
-                path.push(v);
-                dfs(v, adj, t, path, res, max_len);
-                path.pop();
-            }
-        }
-    }
-    for &s in &p.source.sets {
-        dfs(s, &out_adj, &targets, &mut vec![s], &mut res, max_len);
-    }
-    res
-}
-
 fn best_by_enumeration(p: &stgcs::GcsProblem, max_len: usize) -> (f64, usize) {
-    let all = paths(p, max_len);
+    let all = common::all_paths(p, max_len);
     let best = all
         .iter()
         .filter_map(|path| stgcs::solve_restriction(p, path).map(|(c, _)| c))

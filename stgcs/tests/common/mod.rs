@@ -125,3 +125,29 @@ pub fn planner_for(sc: &scenario::Scenario, agent: usize) -> Planner {
     let g = Arc::new(WorldGraph::build(sc, sc.agents[agent].radius).expect("graph"));
     Planner::new(g, PlannerSettings::from_scenario(sc, agent)).expect("planner")
 }
+
+/// All simple source→target paths of a problem (up to `max_len` sets).
+pub fn all_paths(p: &stgcs::GcsProblem, max_len: usize) -> Vec<Vec<usize>> {
+    let mut adj = vec![Vec::new(); p.sets.len()];
+    for &(u, v) in &p.edges {
+        adj[u].push(v);
+    }
+    let mut res = Vec::new();
+    let mut stack: Vec<Vec<usize>> = p.source.sets.iter().map(|&s| vec![s]).collect();
+    while let Some(path) = stack.pop() {
+        let u = *path.last().unwrap();
+        if p.target.sets.contains(&u) {
+            res.push(path.clone());
+        }
+        if path.len() < max_len {
+            for &v in &adj[u] {
+                if !path.contains(&v) {
+                    let mut q = path.clone();
+                    q.push(v);
+                    stack.push(q);
+                }
+            }
+        }
+    }
+    res
+}
