@@ -68,8 +68,8 @@ mod observer;
 mod rogue;
 
 pub use check::*;
-pub use observer::{Observer, ObserverError};
-pub use rogue::{RogueError, RoguePublisher};
+pub use observer::Observer;
+pub use rogue::RoguePublisher;
 
 use agent::AgentResult;
 use scenario::Scenario;
@@ -97,6 +97,13 @@ pub enum HarnessError {
     Hang { id: usize, secs: f64 },
     #[error("no free port: {0}")]
     Port(String),
+    /// The observer's or the rogue publisher's own runtime.
+    #[error("tokio: {0}")]
+    Runtime(std::io::Error),
+    #[error("zenoh: {0}")]
+    Zenoh(String),
+    #[error("{0} timed out")]
+    Timeout(&'static str),
 }
 
 /// `Result` with [`HarnessError`].
@@ -586,7 +593,7 @@ impl Mission {
     }
 
     /// An [`Observer`] connected to every agent's endpoint.
-    pub fn observer(&self) -> std::result::Result<Observer, ObserverError> {
+    pub fn observer(&self) -> Result<Observer> {
         let eps: Vec<String> = (0..self.n()).map(|i| self.endpoint(i)).collect();
         Observer::connect(&self.scenario, &eps)
     }

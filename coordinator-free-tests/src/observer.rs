@@ -4,23 +4,13 @@
 //! a task of agent 3 any more") instead of reading log lines. Every call is
 //! bounded by a timeout.
 
+use crate::HarnessError;
 use agent::{Keys, StateMessage};
 use scenario::Scenario;
 use std::future::IntoFuture;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use tokio::runtime::Runtime;
-
-/// Errors of the observer.
-#[derive(Debug, thiserror::Error)]
-pub enum ObserverError {
-    #[error("tokio: {0}")]
-    Runtime(std::io::Error),
-    #[error("zenoh: {0}")]
-    Zenoh(String),
-    #[error("{0} timed out")]
-    Timeout(&'static str),
-}
 
 /// Latest message of each agent, and when it came.
 type Latest = Arc<Mutex<Vec<Option<(StateMessage, Instant)>>>>;
@@ -37,13 +27,13 @@ const LIMIT: Duration = Duration::from_secs(10);
 
 impl Observer {
     /// Connects to `endpoints` (the agents' listen endpoints) and listens.
-    pub fn connect(scenario: &Scenario, endpoints: &[String]) -> Result<Observer, ObserverError> {
+    pub fn connect(scenario: &Scenario, endpoints: &[String]) -> Result<Observer, HarnessError> {
         let rt = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(1)
             .enable_all()
             .build()
-            .map_err(ObserverError::Runtime)?;
-        let c = crate::rogue::client_config(endpoints).map_err(ObserverError::Zenoh)?;
+            .map_err(HarnessError::Runtime)?;
+        let c = crate::rogue::client_config(endpoints).map_err(HarnessError::Zenoh)?;
         let n = scenario.agents.len();
         let (hash, tasks) = (scenario.mission_hash(), scenario.tasks.len());
         let keys = Keys::new(&scenario.mission.name);
@@ -52,8 +42,8 @@ impl Observer {
         let (session, sub) = rt.block_on(async {
             let session = tokio::time::timeout(LIMIT, zenoh::open(c))
                 .await
-                .map_err(|_| ObserverError::Timeout("open"))?
-                .map_err(|e| ObserverError::Zenoh(e.to_string()))?;
+                .map_err(|_| HarnessError::Timeout("open"))?
+                .map_err(|e| HarnessError::Zenoh(e.to_string()))?;
             let k = keys.clone();
             let sub = tokio::time::timeout(
                 LIMIT,
@@ -77,9 +67,9 @@ impl Observer {
                     .into_future(),
             )
             .await
-            .map_err(|_| ObserverError::Timeout("subscribe"))?
-            .map_err(|e| ObserverError::Zenoh(e.to_string()))?;
-            Ok::<_, ObserverError>((session, sub))
+            .map_err(|_| HarnessError::Timeout("subscribe"))?
+            .map_err(|e| HarnessError::Zenoh(e.to_string()))?;
+            Ok::<_, HarnessError>((session, sub))
         })?;
         Ok(Observer {
             rt,

@@ -2,20 +2,10 @@
 //! arbitrary bytes on the agents' key expressions. Every call is bounded by
 //! a timeout so a misbehaving network cannot hang a test.
 
+use crate::HarnessError;
 use std::future::IntoFuture;
 use std::time::Duration;
 use tokio::runtime::Runtime;
-
-/// Errors of the rogue publisher.
-#[derive(Debug, thiserror::Error)]
-pub enum RogueError {
-    #[error("tokio: {0}")]
-    Runtime(std::io::Error),
-    #[error("zenoh: {0}")]
-    Zenoh(String),
-    #[error("{0} timed out")]
-    Timeout(&'static str),
-}
 
 /// An open peer session connected to the given endpoints.
 pub struct RoguePublisher {
@@ -49,18 +39,18 @@ pub(crate) fn client_config(endpoints: &[String]) -> Result<zenoh::Config, Strin
 impl RoguePublisher {
     /// Opens a peer session (multicast scouting off, no listener) that
     /// connects to `endpoints`.
-    pub fn connect(endpoints: &[String]) -> Result<RoguePublisher, RogueError> {
+    pub fn connect(endpoints: &[String]) -> Result<RoguePublisher, HarnessError> {
         let rt = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(2)
             .enable_all()
             .build()
-            .map_err(RogueError::Runtime)?;
-        let c = client_config(endpoints).map_err(RogueError::Zenoh)?;
+            .map_err(HarnessError::Runtime)?;
+        let c = client_config(endpoints).map_err(HarnessError::Zenoh)?;
         let session = rt.block_on(async {
             tokio::time::timeout(LIMIT, zenoh::open(c))
                 .await
-                .map_err(|_| RogueError::Timeout("open"))?
-                .map_err(|e| RogueError::Zenoh(e.to_string()))
+                .map_err(|_| HarnessError::Timeout("open"))?
+                .map_err(|e| HarnessError::Zenoh(e.to_string()))
         })?;
         Ok(RoguePublisher {
             rt,
@@ -69,15 +59,15 @@ impl RoguePublisher {
     }
 
     /// Publishes `bytes` on `key`.
-    pub fn put(&self, key: &str, bytes: Vec<u8>) -> Result<(), RogueError> {
+    pub fn put(&self, key: &str, bytes: Vec<u8>) -> Result<(), HarnessError> {
         let Some(s) = self.session.as_ref() else {
-            return Err(RogueError::Zenoh("closed".into()));
+            return Err(HarnessError::Zenoh("closed".into()));
         };
         self.rt.block_on(async {
             tokio::time::timeout(LIMIT, s.put(key, bytes).into_future())
                 .await
-                .map_err(|_| RogueError::Timeout("put"))?
-                .map_err(|e| RogueError::Zenoh(e.to_string()))
+                .map_err(|_| HarnessError::Timeout("put"))?
+                .map_err(|e| HarnessError::Zenoh(e.to_string()))
         })
     }
 }
