@@ -2,14 +2,17 @@
 //! thread, release: for each world, legs from a fixed sample of agents'
 //! starts to every task; prints the median, 95th percentile and max of the
 //! whole leg (pruning, relaxation, rounding), with the sets and edges of
-//! the solved graphs, and the worst legs. `cargo bench -p stgcs --bench
-//! leg_distribution [-- WORLD.toml ...]`.
+//! the solved graphs, and the worst legs, in the same run for the baseline
+//! (full-order programs, caps always widened: the planner before issue 12's
+//! speed work), the current planner and the variant with both programs
+//! reduced, then their costs against the baseline leg by leg.
+//! `cargo bench -p stgcs --bench leg_distribution [-- /abs/WORLD.toml ...]`.
 //! Targets (issue 12): median <= 30 ms, p95 <= 200 ms, max <= 1 s.
 
 use std::sync::Arc;
 use std::time::Instant;
 
-use stgcs::{Departure, PlanStatus, Planner, PlannerSettings, Target, WorldGraph};
+use stgcs::{Departure, Formulation, PlanStatus, Planner, PlannerSettings, Target, WorldGraph};
 
 fn pct(v: &[f64], q: f64) -> f64 {
     let i = ((v.len() as f64 - 1.0) * q).round() as usize;
@@ -38,71 +41,126 @@ fn main() {
     const AGENTS: usize = 3;
     for path in worlds {
         let sc = scenario::Scenario::load(&path).expect("scenario");
-        let mut times = Vec::new();
-        let mut rows = Vec::new();
-        let (mut sets, mut edges, mut solved) = (Vec::new(), Vec::new(), 0);
+        let mut costs: Vec<Vec<f64>> = Vec::new();
         let mut graphs: Vec<(f64, Arc<WorldGraph>)> = Vec::new();
-        for a in 0..sc.agents.len().min(AGENTS) {
-            let r = sc.agents[a].radius;
-            let g = match graphs.iter().find(|(gr, _)| *gr == r) {
-                Some((_, g)) => g.clone(),
-                None => {
-                    let g = Arc::new(WorldGraph::build(&sc, r).unwrap());
-                    graphs.push((r, g.clone()));
-                    g
+        let slack = PlannerSettings::from_scenario(&sc, 0).cap_slack;
+        for (mode, formulation, cap_slack) in [
+            (
+                "baseline (full-order programs, caps always widened)",
+                Formulation::FullOrder,
+                0.0,
+            ),
+            ("current", Formulation::default(), slack),
+            (
+                "both programs reduced (not the default)",
+                Formulation::Reduced,
+                slack,
+            ),
+        ] {
+            let mut times = Vec::new();
+            let mut rows = Vec::new();
+            let (mut sets, mut edges, mut solved) = (Vec::new(), Vec::new(), 0);
+            let mut cost = Vec::new();
+            for a in 0..sc.agents.len().min(AGENTS) {
+                let r = sc.agents[a].radius;
+                let g = match graphs.iter().find(|(gr, _)| *gr == r) {
+                    Some((_, g)) => g.clone(),
+                    None => {
+                        let g = Arc::new(WorldGraph::build(&sc, r).unwrap());
+                        graphs.push((r, g.clone()));
+                        g
+                    }
+                };
+                let mut settings = PlannerSettings::from_scenario(&sc, a);
+                settings.formulation = formulation;
+                settings.cap_slack = cap_slack;
+                let p = Planner::new(g, settings).unwrap();
+                let dep = Departure {
+                    position: sc.agents[a].start,
+                    time: 0.0,
+                };
+                for t in &sc.tasks {
+                    let t0 = Instant::now();
+                    let leg = p.plan_with_problem(&dep, &Target::from_task(t));
+                    let ms = t0.elapsed().as_secs_f64() * 1e3;
+                    times.push(ms);
+                    sets.push(leg.plan.num_sets);
+                    edges.push(leg.plan.num_edges);
+                    solved += (leg.plan.status == PlanStatus::Solved) as usize;
+                    cost.push(leg.plan.cost);
+                    rows.push((
+                        ms,
+                        a,
+                        t.name.clone(),
+                        leg.plan.num_sets,
+                        leg.plan.num_edges,
+                        leg.plan.cost,
+                    ));
                 }
-            };
-            let p = Planner::new(g, PlannerSettings::from_scenario(&sc, a)).unwrap();
-            let dep = Departure {
-                position: sc.agents[a].start,
-                time: 0.0,
-            };
-            for t in &sc.tasks {
-                let t0 = Instant::now();
-                let leg = p.plan_with_problem(&dep, &Target::from_task(t));
-                let ms = t0.elapsed().as_secs_f64() * 1e3;
-                times.push(ms);
-                sets.push(leg.plan.num_sets);
-                edges.push(leg.plan.num_edges);
-                solved += (leg.plan.status == PlanStatus::Solved) as usize;
-                rows.push((
-                    ms,
-                    a,
-                    t.name.clone(),
-                    leg.plan.num_sets,
-                    leg.plan.num_edges,
-                    leg.plan.cost,
-                ));
             }
-        }
-        let mut s = times.clone();
-        s.sort_by(f64::total_cmp);
-        let mut ns = sets.clone();
-        ns.sort();
-        let mut ne = edges.clone();
-        ne.sort();
-        let g = &graphs[0].1;
-        println!(
-            "{}: graph {} sets {} contacts (built {:.0} ms); {} legs, {} solved; leg ms median {:.1} p95 {:.1} max {:.1}; solved-graph sets median {} max {}, edges median {} max {}",
-            sc.mission.name,
-            g.num_sets(),
-            g.contacts().len(),
-            g.build_ms(),
-            s.len(),
-            solved,
-            pct(&s, 0.5),
-            pct(&s, 0.95),
-            s[s.len() - 1],
-            ns[ns.len() / 2],
-            ns[ns.len() - 1],
-            ne[ne.len() / 2],
-            ne[ne.len() - 1]
-        );
-        rows.sort_by(|a, b| b.0.total_cmp(&a.0));
-        for (ms, a, t, ns, ne, c) in rows.iter().take(3) {
+            let mut s = times.clone();
+            s.sort_by(f64::total_cmp);
+            let mut ns = sets.clone();
+            ns.sort();
+            let mut ne = edges.clone();
+            ne.sort();
+            let g = &graphs[0].1;
             println!(
-                "   slowest: agent {a} -> {t}: {ms:.0} ms, {ns} sets, {ne} edges, cost {c:.3}"
+                "{} [{mode}]: graph {} sets {} contacts (built {:.0} ms); {} legs, {} solved; leg ms median {:.1} p95 {:.1} max {:.1}; solved-graph sets median {} max {}, edges median {} max {}",
+                sc.mission.name,
+                g.num_sets(),
+                g.contacts().len(),
+                g.build_ms(),
+                s.len(),
+                solved,
+                pct(&s, 0.5),
+                pct(&s, 0.95),
+                s[s.len() - 1],
+                ns[ns.len() / 2],
+                ns[ns.len() - 1],
+                ne[ne.len() / 2],
+                ne[ne.len() - 1]
             );
+            rows.sort_by(|a, b| b.0.total_cmp(&a.0));
+            for (ms, a, t, ns, ne, c) in rows.iter().take(3) {
+                println!(
+                    "   slowest: agent {a} -> {t}: {ms:.0} ms, {ns} sets, {ne} edges, cost {c:.3}"
+                );
+            }
+            costs.push(cost);
+        }
+        // Costs against the baseline, leg by leg.
+        for (mode, cost) in [("current", &costs[1]), ("both reduced", &costs[2])] {
+            compare(&sc, mode, &costs[0], cost);
+        }
+    }
+}
+
+fn compare(sc: &scenario::Scenario, mode: &str, base: &[f64], cost: &[f64]) {
+    let ratios: Vec<f64> = base
+        .iter()
+        .zip(cost)
+        .filter(|(b, c)| b.is_finite() && c.is_finite())
+        .map(|(b, c)| c / b)
+        .collect();
+    let worse = ratios.iter().filter(|&&r| r > 1.001).count();
+    let better = ratios.iter().filter(|&&r| r < 0.999).count();
+    let status = base
+        .iter()
+        .zip(cost)
+        .filter(|(b, c)| b.is_finite() != c.is_finite())
+        .count();
+    let max = ratios.iter().cloned().fold(1.0, f64::max);
+    let min = ratios.iter().cloned().fold(1.0, f64::min);
+    let mean = (ratios.iter().map(|r| r.ln()).sum::<f64>() / ratios.len().max(1) as f64).exp();
+    println!(
+        "   cost {mode}/baseline: {} legs, {worse} worse and {better} better by > 0.1 %, geometric mean {mean:.5}, range {min:.4}..{max:.4}; {status} legs solved by only one",
+        ratios.len()
+    );
+    for (k, (b, c)) in base.iter().zip(cost).enumerate() {
+        if c / b > 1.01 {
+            let (a, t) = (k / sc.tasks.len(), &sc.tasks[k % sc.tasks.len()].name);
+            println!("      agent {a} -> {t}: baseline {b:.4}, {mode} {c:.4}");
         }
     }
 }

@@ -63,9 +63,10 @@ pub mod verify;
 pub use decompose::Contact;
 pub use gcs::{
     export_json, import_json, import_result, relaxation_size, solve as gcs_solve,
-    solve_escalating as gcs_solve_escalating, solve_restriction,
-    solve_with_stats as gcs_solve_with_stats, GcsOptions, GcsProblem, GcsResult, GcsSet, GcsSource,
-    GcsTarget, ModelSize, SolveStats, FORMAT as GCS_FORMAT,
+    solve_escalating as gcs_solve_escalating, solve_formulated as gcs_solve_formulated,
+    solve_restriction, solve_restriction_formulated, solve_with_stats as gcs_solve_with_stats,
+    Formulation, GcsOptions, GcsProblem, GcsResult, GcsSet, GcsSource, GcsTarget, ModelSize,
+    SolveStats, FORMAT as GCS_FORMAT,
 };
 pub use planner::{CapAttempt, LegSolve, Planner, PlannerSettings};
 

@@ -14,7 +14,9 @@ use std::sync::Arc;
 use gcs_oracle::Oracle;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use stgcs::{verify, Departure, PlanStatus, Planner, PlannerSettings, Target, WorldGraph};
+use stgcs::{
+    verify, Departure, Formulation, PlanStatus, Planner, PlannerSettings, Target, WorldGraph,
+};
 
 const W: [f64; 3] = [200.0, 200.0, 60.0];
 
@@ -342,11 +344,23 @@ fn pruning_keeps_the_optimum_on_random_worlds() {
         let capped = p
             .pruned_problem(&d, &t, *leg.caps.last().unwrap())
             .expect("pruned, capped");
+        let cap = *leg.caps.last().unwrap();
         for (what, q) in [
             ("slabs + clipping", &uncapped),
             ("the confirmed cap", &capped),
         ] {
             let b = optimum(q, 7);
+            // A cap is confirmed by a path up to `cap_slack` above it: the
+            // optimum may then lie above the cap, outside its graph.
+            if what == "the confirmed cap" && best_full > cap {
+                let slack = p.settings().cap_slack;
+                assert!(
+                    leg.plan.cost <= cap * (1.0 + slack) + 1e-9,
+                    "optimum {best_full} above the cap {cap}, leg {} above cap + slack",
+                    leg.plan.cost
+                );
+                continue;
+            }
             assert!(
                 (b - best_full).abs() <= 1e-5 * best_full,
                 "{what}: optimum {b} != {best_full} over the whole graph ({} vs {} sets)",
@@ -363,6 +377,85 @@ fn pruning_keeps_the_optimum_on_random_worlds() {
     }
     eprintln!("{compared} legs compared with the unpruned graph");
     assert!(compared >= 15, "too few legs compared: {compared}");
+}
+
+/// The reduced (degree-1) programs equal the full-order ones: on random
+/// legs every enumerated path's restriction has the same cost (and the
+/// same feasibility) under both, and the relaxations the same bound.
+#[test]
+fn reduced_programs_equal_full_order_on_random_worlds() {
+    let mut rng = ChaCha8Rng::seed_from_u64(23);
+    let (mut paths, mut legs, mut full_failed) = (0, 0, 0);
+    for _ in 0..30 {
+        let nb = rng.gen_range(1..=4);
+        let nm = rng.gen_range(0..=2);
+        let sc = random_world(&mut rng, nb, nm);
+        let g = Arc::new(WorldGraph::build(&sc, sc.agents[0].radius).unwrap());
+        let p = Planner::new(g, PlannerSettings::from_scenario(&sc, 0)).unwrap();
+        let o = Oracle::new(&sc, 0);
+        let (Some(start), Some(goal)) = (
+            free_point(&mut rng, &o, 0.0, 30.0),
+            free_point(&mut rng, &o, 0.0, 40.0),
+        ) else {
+            continue;
+        };
+        let t = Target {
+            position: goal,
+            velocity: [rng.gen_range(-0.5..0.5), rng.gen_range(-0.5..0.5), 0.0],
+            window: [0.0, 60.0],
+        };
+        let d = Departure {
+            position: start,
+            time: rng.gen_range(0.0..10.0),
+        };
+        let Some(q) = p.pruned_problem(&d, &t, f64::INFINITY) else {
+            continue;
+        };
+        if q.sets.len() > 30 {
+            continue;
+        }
+        legs += 1;
+        for path in common::all_paths(&q, 6).iter().take(40) {
+            let full = stgcs::solve_restriction_formulated(&q, path, Formulation::FullOrder);
+            let red = stgcs::solve_restriction_formulated(&q, path, Formulation::Reduced);
+            match (full, red) {
+                (Some((cf, _)), Some((cr, pts))) => {
+                    assert!(
+                        (cf - cr).abs() <= 1e-5 * (1.0 + cf.abs()),
+                        "path {path:?}: full {cf} reduced {cr}"
+                    );
+                    assert!(pts.iter().all(|c| c.len() == q.order as usize + 1));
+                    paths += 1;
+                }
+                (None, None) => {}
+                // The programs are equal, so this is the larger one failing
+                // numerically (seen: Clarabel short of full accuracy): the
+                // reduced answer must still be a valid trajectory.
+                (None, Some((cr, pts))) => {
+                    let arrival = pts.last().and_then(|c| c.last()).unwrap()[3];
+                    let rep = verify::verify_trajectory(&sc, 0, &pts, &[(t, arrival)]);
+                    assert!(rep.ok(), "path {path:?}: reduced {cr}: {:?}", rep.violations);
+                    full_failed += 1;
+                }
+                (Some((cf, _)), None) => panic!("path {path:?}: full {cf}, reduced none"),
+            }
+        }
+        let bound = |f| {
+            stgcs::gcs_solve_formulated(&q, &[], f64::INFINITY, f)
+                .0
+                .lower_bound
+        };
+        let (bf, br) = (bound(Formulation::FullOrder), bound(Formulation::Reduced));
+        if bf.is_finite() && br.is_finite() {
+            assert!(
+                (bf - br).abs() <= 1e-4 * (1.0 + bf.abs()),
+                "relaxation bounds: full {bf} reduced {br}"
+            );
+        }
+    }
+    eprintln!("{legs} legs, {paths} paths compared, {full_failed} solved by the reduced program only");
+    assert!(paths >= 100, "too few paths compared: {paths}");
+    assert!(full_failed * 20 <= paths, "full order failed on {full_failed} of {paths}");
 }
 
 /// Static worlds: two free points that the oracle joins (so free space

@@ -104,6 +104,36 @@ impl Default for GcsOptions {
     }
 }
 
+/// How the two convex programs are written down.
+///
+/// Every cost term of the spec lives inside one curve, and a straight
+/// segment is a Bezier curve of any degree d (control points evenly spaced
+/// on it, so every second difference is zero). For a curve in a convex set
+/// with ends a, b the spec's terms are ≥ w_t Δτ + w_d ‖s_b − s_a‖, its
+/// constraints imply ‖s_b − s_a‖ ≤ v_max Δτ and Δτ ≥ d·min_dt, and the
+/// segment a → b meets all of them at exactly that cost. So a degree-d
+/// program equals the degree-1 program over the junction points with
+/// min_dt scaled by d (the argument is homogeneous, so it holds for the
+/// perspective relaxation too), with a third of the variables and cones.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Formulation {
+    /// Restrictions reduced to degree 1 (curves elevated back to degree
+    /// d), the relaxation full-order (default). Same bounds, same rounded
+    /// paths and costs as [`Formulation::FullOrder`], restrictions 3-5x
+    /// faster.
+    #[default]
+    ReducedRestrictions,
+    /// Both programs reduced. Same bound, but the relaxation's optimal
+    /// flows are not unique, and the interior-point solver lands on other
+    /// ones: rounding from them found paths 0.19 % dearer on average
+    /// (−0.9 %..+3.7 % per leg) on city-10x30, for half the time again.
+    /// Not the default for that reason.
+    Reduced,
+    /// Every control point a variable in both: the previous formulation,
+    /// kept as the baseline of benchmarks and tests.
+    FullOrder,
+}
+
 /// One leg's GCS problem, exactly the `stgcs-problem/1` fields.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -239,6 +269,27 @@ impl GcsProblem {
             w_time: self.weights.time,
             w_dist: self.weights.distance,
             w_smooth: self.weights.smooth,
+        }
+    }
+
+    /// The parameters the relaxation is built with.
+    fn relaxation_params(&self, f: Formulation) -> Params {
+        match f {
+            Formulation::Reduced => self.program_params(f),
+            _ => self.params(),
+        }
+    }
+
+    /// The parameters a restriction is built with (see [`Formulation`]).
+    fn program_params(&self, f: Formulation) -> Params {
+        let p = self.params();
+        match f {
+            Formulation::FullOrder => p,
+            Formulation::Reduced | Formulation::ReducedRestrictions => Params {
+                order: 1,
+                min_dt: p.min_dt * p.order as f64,
+                ..p
+            },
         }
     }
 }
@@ -410,20 +461,41 @@ const RESTRICT_TOL: Tolerances = Tolerances {
 };
 
 /// (cost, control points) of a restriction net, or None.
-fn restrict(p: &GcsProblem, net: &Net, iters: &mut u32) -> Option<(f64, Vec<Vec<[f64; 4]>>)> {
+fn restrict(
+    p: &GcsProblem,
+    net: &Net,
+    f: Formulation,
+    iters: &mut u32,
+) -> Option<(f64, Vec<Vec<[f64; 4]>>)> {
     let params = p.params();
-    let built = build_restriction(net, &params);
+    let built = build_restriction(net, &p.program_params(f));
     let sol = built.model.solve(RESTRICT_TOL);
     *iters += sol.iterations;
     if sol.outcome != Outcome::Solved {
         return None;
     }
+    let d = params.order;
     let curves: Vec<Vec<[f64; 4]>> = built
         .points
         .iter()
         .map(|c| {
-            c.iter()
+            let pts: Vec<[f64; 4]> = c
+                .iter()
                 .map(|pt| std::array::from_fn(|j| pt[j].eval(&sol.x)))
+                .collect();
+            if pts.len() == d + 1 {
+                return pts;
+            }
+            // A degree-1 curve elevated to degree d: evenly spaced points.
+            let (a, b) = (
+                nalgebra::Vector4::from(pts[0]),
+                nalgebra::Vector4::from(pts[1]),
+            );
+            (0..=d)
+                .map(|i| {
+                    let x = a.lerp(&b, i as f64 / d as f64);
+                    [x[0], x[1], x[2], x[3]]
+                })
                 .collect()
         })
         .collect();
@@ -437,8 +509,17 @@ fn restrict(p: &GcsProblem, net: &Net, iters: &mut u32) -> Option<(f64, Vec<Vec<
 /// the spec cost and the control points, or None if infeasible or not
 /// solved to full accuracy.
 pub fn solve_restriction(p: &GcsProblem, path: &[usize]) -> Option<(f64, Vec<Vec<[f64; 4]>>)> {
+    solve_restriction_formulated(p, path, Formulation::default())
+}
+
+/// [`solve_restriction`] with the program written as `f` says.
+pub fn solve_restriction_formulated(
+    p: &GcsProblem,
+    path: &[usize],
+    f: Formulation,
+) -> Option<(f64, Vec<Vec<[f64; 4]>>)> {
     p.validate().ok()?;
-    restrict(p, &path_net(p, path, None)?, &mut 0)
+    restrict(p, &path_net(p, path, None)?, f, &mut 0)
 }
 
 /// Size of the relaxation SOCP after pruning (None: no source→target walk
@@ -446,7 +527,11 @@ pub fn solve_restriction(p: &GcsProblem, path: &[usize]) -> Option<(f64, Vec<Vec
 pub fn relaxation_size(p: &GcsProblem) -> Option<ModelSize> {
     p.validate().ok()?;
     let net = relaxation_net(p)?;
-    Some(build_edge_relaxation(&net, &p.params()).model.size())
+    Some(
+        build_edge_relaxation(&net, &p.relaxation_params(Formulation::default()))
+            .model
+            .size(),
+    )
 }
 
 fn ms(t: Instant) -> f64 {
@@ -468,8 +553,14 @@ pub struct SolveStats {
     pub restriction_iterations: u32,
     /// Restriction solves spent by the local repair of the best path.
     pub repair_solves: usize,
+    /// Candidate paths (rounded or repair) not solved: their cheap lower
+    /// bound could not beat the best cost found, or they cannot be flown
+    /// in time.
+    pub bound_skips: usize,
     /// The rounding budget (paths, walks) last used.
     pub budget: (u32, u32),
+    /// Best cost after each rounding round (escalations add rounds).
+    pub round_costs: Vec<f64>,
 }
 
 /// The restriction of a path given in `net`'s local indices.
@@ -477,10 +568,11 @@ fn solve_local(
     p: &GcsProblem,
     net: &Net,
     local: &[usize],
+    f: Formulation,
     iters: &mut u32,
 ) -> Option<(f64, Curves)> {
     let global: Vec<usize> = local.iter().map(|&v| net.ids[v]).collect();
-    restrict(p, &path_net(p, &global, Some(net))?, iters)
+    restrict(p, &path_net(p, &global, Some(net))?, f, iters)
 }
 
 /// Restriction solves one [`repair`] may spend.
@@ -496,10 +588,13 @@ const REPAIR_BUDGET: usize = 24;
 fn repair(
     p: &GcsProblem,
     net: &Net,
+    fg: &rounding::FlowGraph,
+    f: Formulation,
     best: &mut (f64, Vec<usize>, Curves),
     seen: &mut BTreeSet<Vec<usize>>,
-    iters: &mut u32,
+    st: &mut SolveStats,
 ) -> usize {
+    let w = p.params();
     let n = net.sets.len();
     let mut adj: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); n];
     for e in &net.edges {
@@ -539,16 +634,50 @@ fn repair(
                 cands.push(c);
             }
         }
+        // Shortcuts: the segment between path[i] and path[j] (or from
+        // path[i] to the target) replaced by the shortest detour-free
+        // connection, when it visits fewer sets: rounding on a weak
+        // relaxation can follow a long way round that single inserts and
+        // drops cannot undo (paper-exp1 North: 15.38 against 15.22).
+        for i in 0..path.len() {
+            for j in i + 2..=path.len() {
+                let avoid: BTreeSet<usize> = path[..i]
+                    .iter()
+                    .chain(path.get(j + 1..).unwrap_or(&[]))
+                    .copied()
+                    .collect();
+                let to = path.get(j).copied();
+                if let Some(mid) = rounding::shortcut(fg, path[i], to, &avoid) {
+                    if mid.len() + 1 < j - i {
+                        let mut c = path[..=i].to_vec();
+                        c.extend(&mid);
+                        c.extend(path.get(j..).unwrap_or(&[]));
+                        cands.push(c);
+                    }
+                }
+            }
+        }
+        // Cheapest bound first: once a bound cannot beat the best, none can.
+        let mut ranked: Vec<(f64, Vec<usize>)> = cands
+            .into_iter()
+            .filter(|c| seen.insert(c.clone()))
+            .map(|c| {
+                let b = rounding::path_bound(fg, &c, w.w_time, w.w_dist);
+                (b.unwrap_or(f64::INFINITY), c)
+            })
+            .collect();
+        ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
         let mut improved = false;
-        for c in cands {
+        for (bound, c) in ranked {
             if spent >= REPAIR_BUDGET {
                 return spent;
             }
-            if !seen.insert(c.clone()) {
+            if bound >= best.0 {
+                st.bound_skips += 1;
                 continue;
             }
             spent += 1;
-            if let Some((cost, pts)) = solve_local(p, net, &c, iters) {
+            if let Some((cost, pts)) = solve_local(p, net, &c, f, &mut st.restriction_iterations) {
                 if cost < best.0 * (1.0 - 1e-9) {
                     *best = (cost, c, pts);
                     improved = true;
@@ -581,6 +710,16 @@ pub fn solve_escalating(
     escalate: &[(u32, u32)],
     escalate_gap: f64,
 ) -> (GcsResult, SolveStats) {
+    solve_formulated(p, escalate, escalate_gap, Formulation::default())
+}
+
+/// [`solve_escalating`] with the programs written as `f` says.
+pub fn solve_formulated(
+    p: &GcsProblem,
+    escalate: &[(u32, u32)],
+    escalate_gap: f64,
+    f: Formulation,
+) -> (GcsResult, SolveStats) {
     let mut st = SolveStats::default();
     let t0 = Instant::now();
     let mut r = GcsResult {
@@ -607,7 +746,7 @@ pub fn solve_escalating(
     st.sets = net.sets.len();
     st.edges = net.edges.len();
     let t1 = Instant::now();
-    let built = build_edge_relaxation(&net, &p.params());
+    let built = build_edge_relaxation(&net, &p.relaxation_params(f));
     st.build_ms = ms(t1);
     st.relaxation = built.model.size();
     let sol = built.model.solve(RELAX_TOL);
@@ -661,6 +800,7 @@ pub fn solve_escalating(
         seen.insert(g.clone());
         paths.push(g);
     }
+    let w = p.params();
     let mut rng = ChaCha8Rng::seed_from_u64(p.options.seed);
     let mut best: Option<(f64, Vec<usize>, Curves)> = None;
     let mut solved = 0;
@@ -676,8 +816,21 @@ pub fn solve_escalating(
                 }
             }
         }
-        for local in &paths[solved..] {
-            if let Some((c, pts)) = solve_local(p, &net, local, &mut st.restriction_iterations) {
+        // Cheapest bound first, so a good path found early rules out the rest.
+        let mut batch: Vec<(f64, &Vec<usize>)> = paths[solved..]
+            .iter()
+            .map(|l| {
+                let b = rounding::path_bound(&fg, l, w.w_time, w.w_dist);
+                (b.unwrap_or(f64::INFINITY), l)
+            })
+            .collect();
+        batch.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for (bound, local) in batch {
+            if best.as_ref().is_some_and(|b| bound >= b.0) || bound == f64::INFINITY {
+                st.bound_skips += 1;
+                continue;
+            }
+            if let Some((c, pts)) = solve_local(p, &net, local, f, &mut st.restriction_iterations) {
                 if best.as_ref().is_none_or(|b| c < b.0) {
                     best = Some((c, local.clone(), pts));
                 }
@@ -685,9 +838,11 @@ pub fn solve_escalating(
         }
         solved = paths.len();
         if let Some(b) = best.as_mut() {
-            st.repair_solves += repair(p, &net, b, &mut seen, &mut st.restriction_iterations);
+            st.repair_solves += repair(p, &net, &fg, f, b, &mut seen, &mut st);
         }
         st.budget = budget;
+        st.round_costs
+            .push(best.as_ref().map_or(f64::INFINITY, |b| b.0));
         // No path earns every round; a gap above `escalate_gap` one round.
         let good = best.as_ref().is_some_and(|b| {
             round > 0

@@ -140,3 +140,94 @@ pub(crate) fn walk(g: &FlowGraph, mut rng: Option<&mut ChaCha8Rng>) -> Option<Ve
     }
     None
 }
+
+/// A lower bound on the restriction cost of `path` (local vertices, source
+/// to target), or None if the path cannot be flown in time. Between
+/// consecutive junctions the trajectory covers at least the distance of
+/// their boxes, at most at `max_speed`, and each curve lasts at least
+/// `min_dwell`; every junction and the target must be reached before their
+/// boxes close. So T ≥ the chained earliest arrival and the length ≥ the
+/// chained box distances, and cost ≥ w_t T + w_d L (smoothness ≥ 0).
+/// Microseconds against milliseconds for a restriction solve: rounding and
+/// repair skip a candidate whose bound cannot beat the best cost found.
+pub(crate) fn path_bound(g: &FlowGraph, path: &[usize], w_time: f64, w_dist: f64) -> Option<f64> {
+    const TOL: f64 = 1e-7;
+    let (mut t, mut len) = (g.t0, 0.0);
+    let mut entry: Region = (g.source, g.source);
+    let last = *path.last()?;
+    let mut step = |t: &mut f64, entry: &mut Region, next: &Region| {
+        let d = gap(entry, next);
+        len += d;
+        *t = (*t + g.min_dwell.max(d / g.max_speed)).max(next.0[3]);
+        *entry = *next;
+        *t <= next.1[3] + TOL
+    };
+    for w in path.windows(2) {
+        let j = g.out[w[0]].iter().find(|e| e.0 == w[1])?.2;
+        if !step(&mut t, &mut entry, &j) {
+            return None;
+        }
+    }
+    let tb = g.to_target.get(last)?.as_ref()?.1;
+    if !step(&mut t, &mut entry, &tb) {
+        return None;
+    }
+    Some(w_time * (t - g.t0) + w_dist * len)
+}
+
+/// The sets strictly between `from` and `to` (None: a target set, then
+/// the target) on the shortest connection by chained junction-box
+/// distance (each set a tiny extra, so fewer sets win ties), avoiding
+/// `avoid`; None if there is none.
+pub(crate) fn shortcut(
+    g: &FlowGraph,
+    from: usize,
+    to: Option<usize>,
+    avoid: &std::collections::BTreeSet<usize>,
+) -> Option<Vec<usize>> {
+    const HOP: f64 = 1e-3;
+    let n = g.out.len();
+    let mut dist = vec![f64::INFINITY; n];
+    let mut parent: Vec<Option<usize>> = vec![None; n];
+    let mut entry: Vec<Option<Region>> = vec![None; n];
+    let mut done = vec![false; n];
+    dist[from] = 0.0;
+    // Dense Dijkstra: the pruned graphs have tens of sets.
+    loop {
+        let u = (0..n)
+            .filter(|&v| !done[v] && dist[v].is_finite())
+            .min_by(|&a, &b| dist[a].total_cmp(&dist[b]))?;
+        done[u] = true;
+        let reached = match to {
+            Some(t) => u == t,
+            None => u != from && g.to_target[u].is_some(),
+        };
+        if reached {
+            let mut mid = Vec::new();
+            let mut k = parent[u];
+            while let Some(v) = k {
+                if v == from {
+                    break;
+                }
+                mid.push(v);
+                k = parent[v];
+            }
+            mid.reverse();
+            if to.is_none() {
+                mid.push(u);
+            }
+            return Some(mid);
+        }
+        for &(v, _, j) in &g.out[u] {
+            if done[v] || avoid.contains(&v) || (v == from) {
+                continue;
+            }
+            let d = dist[u] + HOP + entry[u].map_or(0.0, |e| gap(&e, &j));
+            if d < dist[v] {
+                dist[v] = d;
+                parent[v] = Some(u);
+                entry[v] = Some(j);
+            }
+        }
+    }
+}
