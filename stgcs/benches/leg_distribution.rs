@@ -3,8 +3,7 @@
 //! starts to every task; prints the median, 95th percentile and max of the
 //! whole leg (pruning, relaxation, rounding), with the sets and edges of
 //! the solved graphs, and the worst legs, in the same run for the baseline
-//! (full-order programs, caps always widened: the planner before issue 12's
-//! speed work), the current planner and the variant with both programs
+//! (full-order programs: the planner before issue 12's speed work), the current planner and the variant with both programs
 //! reduced, then their costs against the baseline leg by leg.
 //! `cargo bench -p stgcs --bench leg_distribution [-- /abs/WORLD.toml ...]`.
 //! Targets (issue 12): median <= 30 ms, p95 <= 200 ms, max <= 1 s.
@@ -43,18 +42,12 @@ fn main() {
         let sc = scenario::Scenario::load(&path).expect("scenario");
         let mut costs: Vec<Vec<f64>> = Vec::new();
         let mut graphs: Vec<(f64, Arc<WorldGraph>)> = Vec::new();
-        let slack = PlannerSettings::from_scenario(&sc, 0).cap_slack;
-        for (mode, formulation, cap_slack) in [
-            (
-                "baseline (full-order programs, caps always widened)",
-                Formulation::FullOrder,
-                0.0,
-            ),
-            ("current", Formulation::default(), slack),
+        for (mode, formulation) in [
+            ("baseline (full-order programs)", Formulation::FullOrder),
+            ("current", Formulation::default()),
             (
                 "both programs reduced (not the default)",
                 Formulation::Reduced,
-                slack,
             ),
         ] {
             let mut times = Vec::new();
@@ -73,7 +66,6 @@ fn main() {
                 };
                 let mut settings = PlannerSettings::from_scenario(&sc, a);
                 settings.formulation = formulation;
-                settings.cap_slack = cap_slack;
                 let p = Planner::new(g, settings).unwrap();
                 let dep = Departure {
                     position: sc.agents[a].start,

@@ -29,15 +29,6 @@ pub struct PlannerSettings {
     /// How the convex programs are written (default: full-order
     /// relaxation, reduced restrictions; see [`gcs::Formulation`]).
     pub formulation: gcs::Formulation,
-    /// A path found under a cost cap C at a cost b ≤ C (1 + cap_slack) is
-    /// kept without widening the cap to b (default 0.005, at most 0.05;
-    /// 0 widens always, as before). The bound min(lb, C) of the capped
-    /// relaxation is global either way: a trajectory of cost ≤ C is in the
-    /// capped graph, any other costs more than C. The wider graph could
-    /// only add a trajectory of cost in (C, b], at most cap_slack better
-    /// than b; widening re-solved an almost identical graph and doubled
-    /// the slowest city legs.
-    pub cap_slack: f64,
 }
 
 impl PlannerSettings {
@@ -59,7 +50,6 @@ impl PlannerSettings {
             rounding_trials: s.planner.rounding_trials,
             seed: s.mission.seed,
             formulation: gcs::Formulation::default(),
-            cap_slack: 0.005,
         }
     }
 
@@ -95,12 +85,6 @@ impl PlannerSettings {
         }
         if self.rounding_trials == 0 {
             return bad("rounding_trials must be >= 1, got 0".into());
-        }
-        if !(0.0..=0.05).contains(&self.cap_slack) {
-            return bad(format!(
-                "cap_slack must be in [0, 0.05], got {}",
-                self.cap_slack
-            ));
         }
         Ok(())
     }
@@ -416,10 +400,9 @@ impl Planner {
                 }
             }
             if let Some(b) = best.as_ref() {
-                if b.0 <= cap * (1.0 + st.cap_slack.max(1e-9)) {
-                    // Every trajectory of cost <= cap lies in this capped
-                    // graph, and any other costs more than cap: its
-                    // relaxation bound, capped at cap, is global.
+                if b.0 <= cap * (1.0 + 1e-9) {
+                    // The optimum costs <= b.0 <= cap, so it lies in this
+                    // capped graph: its relaxation bound is global.
                     if lb.is_finite() {
                         leg.plan.lower_bound = Some(lb.min(cap));
                         leg.plan.bound_source = Some(BoundSource::Relaxation);

@@ -344,23 +344,11 @@ fn pruning_keeps_the_optimum_on_random_worlds() {
         let capped = p
             .pruned_problem(&d, &t, *leg.caps.last().unwrap())
             .expect("pruned, capped");
-        let cap = *leg.caps.last().unwrap();
         for (what, q) in [
             ("slabs + clipping", &uncapped),
             ("the confirmed cap", &capped),
         ] {
             let b = optimum(q, 7);
-            // A cap is confirmed by a path up to `cap_slack` above it: the
-            // optimum may then lie above the cap, outside its graph.
-            if what == "the confirmed cap" && best_full > cap {
-                let slack = p.settings().cap_slack;
-                assert!(
-                    leg.plan.cost <= cap * (1.0 + slack) + 1e-9,
-                    "optimum {best_full} above the cap {cap}, leg {} above cap + slack",
-                    leg.plan.cost
-                );
-                continue;
-            }
             assert!(
                 (b - best_full).abs() <= 1e-5 * best_full,
                 "{what}: optimum {b} != {best_full} over the whole graph ({} vs {} sets)",
@@ -434,7 +422,11 @@ fn reduced_programs_equal_full_order_on_random_worlds() {
                 (None, Some((cr, pts))) => {
                     let arrival = pts.last().and_then(|c| c.last()).unwrap()[3];
                     let rep = verify::verify_trajectory(&sc, 0, &pts, &[(t, arrival)]);
-                    assert!(rep.ok(), "path {path:?}: reduced {cr}: {:?}", rep.violations);
+                    assert!(
+                        rep.ok(),
+                        "path {path:?}: reduced {cr}: {:?}",
+                        rep.violations
+                    );
                     full_failed += 1;
                 }
                 (Some((cf, _)), None) => panic!("path {path:?}: full {cf}, reduced none"),
@@ -453,9 +445,14 @@ fn reduced_programs_equal_full_order_on_random_worlds() {
             );
         }
     }
-    eprintln!("{legs} legs, {paths} paths compared, {full_failed} solved by the reduced program only");
+    eprintln!(
+        "{legs} legs, {paths} paths compared, {full_failed} solved by the reduced program only"
+    );
     assert!(paths >= 100, "too few paths compared: {paths}");
-    assert!(full_failed * 20 <= paths, "full order failed on {full_failed} of {paths}");
+    assert!(
+        full_failed * 20 <= paths,
+        "full order failed on {full_failed} of {paths}"
+    );
 }
 
 /// Static worlds: two free points that the oracle joins (so free space
