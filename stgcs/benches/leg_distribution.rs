@@ -40,7 +40,7 @@ fn main() {
     const AGENTS: usize = 3;
     for path in worlds {
         let sc = scenario::Scenario::load(&path).expect("scenario");
-        let mut costs: Vec<Vec<f64>> = Vec::new();
+        let mut costs: Vec<Vec<(String, f64)>> = Vec::new();
         let mut graphs: Vec<(f64, Arc<WorldGraph>)> = Vec::new();
         for (mode, formulation) in [
             ("baseline (full-order programs)", Formulation::FullOrder),
@@ -71,19 +71,46 @@ fn main() {
                     position: sc.agents[a].start,
                     time: 0.0,
                 };
-                for t in &sc.tasks {
+                // Legs from the start to every task, and in worlds of at most
+                // four tasks also between tasks (paper-exp1's East -> West),
+                // leaving a task where and when the first leg reached it.
+                let mut queries: Vec<(String, Departure, Target)> = sc
+                    .tasks
+                    .iter()
+                    .map(|t| (t.name.clone(), dep, Target::from_task(t)))
+                    .collect();
+                if sc.tasks.len() <= 4 {
+                    for (i, ti) in sc.tasks.iter().enumerate() {
+                        let first = p.plan(&dep, &Target::from_task(ti));
+                        if first.status != PlanStatus::Solved {
+                            continue;
+                        }
+                        let at = first.arrival_time + ti.duration;
+                        let from = Departure {
+                            position: Target::from_task(ti).position_at(first.arrival_time),
+                            time: at,
+                        };
+                        for (j, tj) in sc.tasks.iter().enumerate() {
+                            if i != j {
+                                let name = format!("{} -> {}", ti.name, tj.name);
+                                queries.push((name, from, Target::from_task(tj)));
+                            }
+                        }
+                    }
+                }
+                for (name, dep, target) in queries {
                     let t0 = Instant::now();
-                    let leg = p.plan_with_problem(&dep, &Target::from_task(t));
+                    let leg = p.plan_with_problem(&dep, &target);
                     let ms = t0.elapsed().as_secs_f64() * 1e3;
                     times.push(ms);
                     sets.push(leg.plan.num_sets);
                     edges.push(leg.plan.num_edges);
                     solved += (leg.plan.status == PlanStatus::Solved) as usize;
-                    cost.push(leg.plan.cost);
+                    cost.push((format!("agent {a} -> {name}"), leg.plan.cost));
                     rows.push((
                         ms,
                         a,
-                        t.name.clone(),
+                        name,
                         leg.plan.num_sets,
                         leg.plan.num_edges,
                         leg.plan.cost,
@@ -123,24 +150,27 @@ fn main() {
         }
         // Costs against the baseline, leg by leg.
         for (mode, cost) in [("current", &costs[1]), ("both reduced", &costs[2])] {
-            compare(&sc, mode, &costs[0], cost);
+            compare(mode, &costs[0], cost);
         }
     }
 }
 
-fn compare(sc: &scenario::Scenario, mode: &str, base: &[f64], cost: &[f64]) {
-    let ratios: Vec<f64> = base
+fn compare(mode: &str, base: &[(String, f64)], cost: &[(String, f64)]) {
+    let pairs: Vec<(&str, f64, f64)> = base
         .iter()
         .zip(cost)
-        .filter(|(b, c)| b.is_finite() && c.is_finite())
-        .map(|(b, c)| c / b)
+        .map(|((n, b), (_, c))| (n.as_str(), *b, *c))
+        .collect();
+    let ratios: Vec<f64> = pairs
+        .iter()
+        .filter(|(_, b, c)| b.is_finite() && c.is_finite())
+        .map(|(_, b, c)| c / b)
         .collect();
     let worse = ratios.iter().filter(|&&r| r > 1.001).count();
     let better = ratios.iter().filter(|&&r| r < 0.999).count();
-    let status = base
+    let status = pairs
         .iter()
-        .zip(cost)
-        .filter(|(b, c)| b.is_finite() != c.is_finite())
+        .filter(|(_, b, c)| b.is_finite() != c.is_finite())
         .count();
     let max = ratios.iter().cloned().fold(1.0, f64::max);
     let min = ratios.iter().cloned().fold(1.0, f64::min);
@@ -149,10 +179,9 @@ fn compare(sc: &scenario::Scenario, mode: &str, base: &[f64], cost: &[f64]) {
         "   cost {mode}/baseline: {} legs, {worse} worse and {better} better by > 0.1 %, geometric mean {mean:.5}, range {min:.4}..{max:.4}; {status} legs solved by only one",
         ratios.len()
     );
-    for (k, (b, c)) in base.iter().zip(cost).enumerate() {
-        if c / b > 1.01 {
-            let (a, t) = (k / sc.tasks.len(), &sc.tasks[k % sc.tasks.len()].name);
-            println!("      agent {a} -> {t}: baseline {b:.4}, {mode} {c:.4}");
+    for (n, b, c) in pairs {
+        if c / b > 1.001 {
+            println!("      {n}: baseline {b:.4}, {mode} {c:.4}");
         }
     }
 }
