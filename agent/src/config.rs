@@ -1,6 +1,7 @@
 //! Command line → [`AgentConfig`].
 
-use crate::{AgentError, Result};
+use crate::keys::{Identity, KeyFiles};
+use crate::{AgentError, Result, TransportKind};
 use netem::NetemSpec;
 use scenario::{NetemConfig, Scenario};
 use std::path::PathBuf;
@@ -12,7 +13,9 @@ use std::time::Duration;
 #[command(
     name = "cbba-agent",
     about = "One CBBA agent with ST-GCS bids, talking to its peers over zenoh",
-    version
+    version,
+    after_help = "Keys: `cbba-agent keys --config FILE --out DIR` writes the mission's CA and \
+                  every agent's certificate (see `cbba-agent keys --help`)."
 )]
 pub struct Args {
     /// Scenario file (TOML).
@@ -29,7 +32,17 @@ pub struct Args {
     /// Overrides the scenario's [netem] field by field; partitions stay from the file.
     #[arg(long, value_name = "SPEC")]
     pub netem: Option<String>,
-    /// Zenoh endpoint to listen on [default: tcp/127.0.0.1:(base_port + id)].
+    /// The mission's keys folder (written by `cbba-agent keys`): mTLS with
+    /// this agent's certificate `agent-<id>.pem` and zenoh access control.
+    /// Required unless --insecure.
+    #[arg(long, value_name = "DIR", conflicts_with = "insecure")]
+    pub keys: Option<PathBuf>,
+    /// Plain TCP without authentication: any local process can publish as
+    /// any agent. Announced in the log and recorded in the result file.
+    #[arg(long)]
+    pub insecure: bool,
+    /// Zenoh endpoint to listen on [default: tls/127.0.0.1:(base_port + id),
+    /// tcp/... with --insecure].
     #[arg(long, value_name = "EP")]
     pub listen: Option<String>,
     /// Zenoh endpoint to connect to (repeatable) [default: every other agent's default endpoint].
@@ -52,6 +65,59 @@ pub struct Args {
     pub threads: Option<usize>,
 }
 
+/// `cbba-agent keys` command line.
+#[derive(Debug, Clone, clap::Parser)]
+#[command(
+    name = "cbba-agent keys",
+    about = "Writes a mission's keys: ca.pem + ca.key, agent-<i>.pem + agent-<i>.key for every \
+             agent, observer.pem + observer.key (private keys mode 0600). Certificates' common \
+             names: cbba-<mission>-agent-<i>, cbba-<mission>-observer; SANs 127.0.0.1, localhost."
+)]
+pub struct KeysArgs {
+    /// Scenario file (TOML): mission name and number of agents.
+    #[arg(long, value_name = "FILE")]
+    pub config: PathBuf,
+    /// Folder to write the keys into (created; existing key files are replaced).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+}
+
+impl KeysArgs {
+    /// Loads the scenario and writes the keys; returns the files written.
+    pub fn run(&self) -> Result<Vec<PathBuf>> {
+        let scenario = Scenario::load(&self.config)?;
+        crate::keys::write_mission_keys(&scenario, &self.out)
+    }
+}
+
+/// How the agent talks to its peers.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Security {
+    /// zenoh `tls/` links with client authentication and access control
+    /// ([`crate::access_control`]), from these files.
+    Tls(KeyFiles),
+    /// `tcp/` links, no authentication (`--insecure`).
+    Insecure,
+}
+
+impl Security {
+    /// The endpoint scheme it uses.
+    pub fn scheme(&self) -> &'static str {
+        match self {
+            Security::Tls(_) => "tls",
+            Security::Insecure => "tcp",
+        }
+    }
+
+    /// What the result file records.
+    pub fn kind(&self) -> TransportKind {
+        match self {
+            Security::Tls(_) => TransportKind::Tls,
+            Security::Insecure => TransportKind::TcpInsecure,
+        }
+    }
+}
+
 /// The `--threads` default: the cores shared evenly among `agents`.
 fn default_threads(agents: usize) -> usize {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
@@ -69,6 +135,8 @@ pub struct AgentConfig {
     pub out: PathBuf,
     /// Merged link model (scenario `[netem]` overridden by `--netem`).
     pub netem: NetemConfig,
+    /// TLS with which keys, or plain TCP (`--keys` / `--insecure`).
+    pub security: Security,
     /// Zenoh listen endpoint.
     pub listen: String,
     /// Zenoh connect endpoints.
@@ -88,6 +156,24 @@ impl Args {
     pub fn into_config(self) -> Result<AgentConfig> {
         let scenario = Scenario::load(&self.config)?;
         scenario.agent(self.id)?;
+        let security = match (&self.keys, self.insecure) {
+            (Some(dir), _) => {
+                Security::Tls(KeyFiles::load(dir, &scenario, Identity::Agent(self.id))?)
+            }
+            (None, true) => Security::Insecure,
+            (None, false) => {
+                return Err(AgentError::Arg {
+                    flag: "--keys".into(),
+                    message: format!(
+                        "missing: agents talk over mTLS by default; write the mission's keys \
+                         with `cbba-agent keys --config {} --out DIR` and pass --keys DIR \
+                         (or --insecure for plain TCP without authentication)",
+                        self.config.display()
+                    ),
+                })
+            }
+        };
+        let scheme = security.scheme();
         let netem = match &self.netem {
             Some(spec) => NetemSpec::from_str(spec)?.apply(scenario.netem.as_ref())?,
             None => NetemSpec::default().apply(scenario.netem.as_ref())?,
@@ -103,7 +189,7 @@ impl Args {
                     ),
                 });
             }
-            Ok(format!("tcp/127.0.0.1:{port}"))
+            Ok(format!("{scheme}/127.0.0.1:{port}"))
         };
         let listen = match self.listen {
             Some(l) => l,
@@ -134,6 +220,7 @@ impl Args {
             id: self.id,
             out,
             netem,
+            security,
             listen,
             connect,
             timeout: secs("--timeout", self.timeout)?,
@@ -150,13 +237,17 @@ impl Args {
 }
 
 impl AgentConfig {
-    /// A configuration with the defaults of the command line.
+    /// A configuration with the defaults of the command line, but plain
+    /// TCP ([`Security::Insecure`]: in-process use has no keys folder; set
+    /// `security` and the endpoints for TLS).
     pub fn new(scenario: Scenario, id: usize, out: PathBuf) -> Result<AgentConfig> {
         let args = Args {
             config: scenario.source.clone(),
             id,
             out: Some(out),
             netem: None,
+            keys: None,
+            insecure: true,
             listen: None,
             connect: vec![],
             timeout: 120.0,
@@ -169,6 +260,7 @@ impl AgentConfig {
             id,
             out: PathBuf::new(),
             netem: NetemConfig::default(),
+            security: Security::Insecure,
             listen: String::new(),
             connect: vec![],
             timeout: Duration::from_secs_f64(args.timeout),
@@ -195,13 +287,27 @@ impl AgentConfig {
         for (flag, ep) in std::iter::once(("--listen", &self.listen))
             .chain(self.connect.iter().map(|c| ("--connect", c)))
         {
-            zenoh::config::EndPoint::from_str(ep).map_err(|e| AgentError::Arg {
+            let scheme = self.security.scheme();
+            let e = zenoh::config::EndPoint::from_str(ep).map_err(|e| AgentError::Arg {
                 flag: flag.into(),
                 message: format!(
-                    "`{ep}` is not a zenoh endpoint (e.g. tcp/127.0.0.1:7447): {}",
+                    "`{ep}` is not a zenoh endpoint (e.g. {scheme}/127.0.0.1:7447): {}",
                     crate::transport::clean(e)
                 ),
             })?;
+            if e.protocol().as_str() != scheme {
+                return Err(AgentError::Arg {
+                    flag: flag.into(),
+                    message: match self.security {
+                        Security::Tls(_) => format!(
+                            "`{ep}`: with --keys every endpoint is tls/... (plain TCP needs --insecure)"
+                        ),
+                        Security::Insecure => {
+                            format!("`{ep}`: with --insecure every endpoint is tcp/...")
+                        }
+                    },
+                });
+            }
         }
         if !(1..=256).contains(&self.threads) {
             return Err(AgentError::Arg {

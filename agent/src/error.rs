@@ -18,6 +18,10 @@ pub enum AgentError {
     /// The CBBA settings derived from the scenario were refused.
     #[error("cbba: {0}")]
     Cbba(#[from] cbba::CbbaError),
+    /// A key or certificate file of `--keys` (or the key tool's folder):
+    /// missing, unreadable, unwritable or not what this agent needs.
+    #[error("{}: {message}", path.display())]
+    Keys { path: PathBuf, message: String },
     /// Zenoh could not open the session or declare an entity.
     #[error("zenoh: {0}")]
     Zenoh(String),
@@ -46,6 +50,7 @@ impl AgentError {
                 | AgentError::Netem(_)
                 | AgentError::Arg { .. }
                 | AgentError::Cbba(_)
+                | AgentError::Keys { .. }
         )
     }
 }

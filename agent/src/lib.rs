@@ -37,6 +37,7 @@ mod config;
 mod error;
 mod guard;
 mod inbox;
+mod keys;
 mod node;
 mod planner;
 mod runtime;
@@ -44,12 +45,14 @@ mod transport;
 mod wire;
 
 pub use cbba_results::{
-    read_result, result_path, write_result, AgentResult, AgentStatus, Counters, LegResult, TaskView,
+    read_result, result_path, write_result, AgentResult, AgentStatus, Counters, LegResult,
+    TaskView, TransportKind,
 };
-pub use config::{AgentConfig, Args};
+pub use config::{AgentConfig, Args, KeysArgs, Security};
 pub use error::{AgentError, Result};
 pub use guard::{max_bid, InputLimits, DEFAULT_CLOCK_SLACK_MS};
 pub use inbox::{Inbox, InboxStats};
+pub use keys::{access_control, insert_tls, write_mission_keys, Identity, KeyFiles};
 pub use node::{Action, Event, Node, NodeConfig, NodeCounters};
 pub use runtime::run;
 pub use transport::{publish_limit, zenoh_config, Inbound, Transport};

@@ -21,7 +21,7 @@ use crate::node::{Action, Event, Node, NodeConfig};
 use crate::planner::{Commit, Planner, Report};
 use crate::transport::{Inbound, Transport};
 use crate::wire::Keys;
-use crate::{AgentConfig, AgentError, Result};
+use crate::{AgentConfig, AgentError, Result, Security};
 use cbba::CbbaAgent;
 use cbba_results::{write_result, AgentResult, AgentStatus, Counters, TaskView};
 use netem::Netem;
@@ -55,8 +55,12 @@ pub async fn run(cfg: AgentConfig, shutdown: impl Future<Output = ()>) -> Result
         listen = %cfg.listen,
         connect = ?cfg.connect,
         netem = ?cfg.netem,
+        transport = ?cfg.security.kind(),
         "starting"
     );
+    if cfg.security == Security::Insecure {
+        warn!("INSECURE: plain TCP, no authentication (--insecure): any local process can publish as any agent");
+    }
     let mut cbba_cfg = cbba::AgentConfig::from_scenario(scenario, me)?;
     cbba_cfg.bundle.threads = cfg.threads;
     let mut cbba = CbbaAgent::new(cbba_cfg)?;
@@ -361,5 +365,6 @@ fn result(
         agreed_after_s: node.agreed_after_s(),
         max_publish_gap_ms: max_gap.as_secs_f64() * 1e3,
         wall_time_s: start.elapsed().as_secs_f64(),
+        transport: Some(cfg.security.kind()),
     }
 }

@@ -5,7 +5,7 @@
 
 use crate::inbox::Inbox;
 use crate::wire::{Keys, MAX_MESSAGE_BYTES};
-use crate::{AgentConfig, AgentError, Result};
+use crate::{AgentConfig, AgentError, Result, Security};
 use tokio::sync::mpsc;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
@@ -62,7 +62,10 @@ pub(crate) fn clean(e: impl std::fmt::Display) -> String {
 /// at different times), messages above the codec's limit dropped by zenoh
 /// (`transport/link/rx/max_message_size`, default 1 GiB), and a blocked
 /// publication bounded by [`publish_limit`] (put is synchronous in zenoh
-/// 1.x, so a tokio timeout around it could not cut it).
+/// 1.x, so a tokio timeout around it could not cut it). With
+/// [`Security::Tls`]: mTLS from the keys folder and zenoh's access control
+/// ([`crate::access_control`]), checked on every link against the remote
+/// certificate's common name.
 pub fn zenoh_config(cfg: &AgentConfig) -> Result<zenoh::Config> {
     let mut c = zenoh::Config::default();
     let json = |v: &Vec<String>| serde_json::to_string(v).unwrap_or_else(|_| "[]".into());
@@ -91,6 +94,15 @@ pub fn zenoh_config(cfg: &AgentConfig) -> Result<zenoh::Config> {
     ] {
         c.insert_json5(key, &value)
             .map_err(|e| zerr(&format!("config {key} = {value}"), e))?;
+    }
+    if let Security::Tls(files) = &cfg.security {
+        crate::keys::insert_tls(&mut c, files).map_err(|e| zerr("config", e))?;
+        let acl = crate::keys::access_control(
+            &Keys::new(&cfg.scenario.mission.name),
+            cfg.scenario.agents.len(),
+        );
+        c.insert_json5("access_control", &acl.to_string())
+            .map_err(|e| zerr("config access_control", e))?;
     }
     Ok(c)
 }

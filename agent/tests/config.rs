@@ -63,6 +63,9 @@ fn args(extra: &[&str]) -> Args {
     let file = scenario_file();
     let mut v = vec!["cbba-agent", "--config", file.to_str().unwrap()];
     v.extend_from_slice(extra);
+    if !extra.contains(&"--keys") {
+        v.push("--insecure");
+    }
     Args::try_parse_from(v).expect("parses")
 }
 
@@ -136,4 +139,33 @@ fn explicit_endpoints_and_errors() {
         assert!(e.contains(needle), "{extra:?}: {e}");
         assert!(!e.contains('\n') && !e.contains(".rs:"), "{e}");
     }
+}
+
+#[test]
+fn with_keys_the_defaults_are_tls_endpoints_and_the_agents_certificate() {
+    let file = scenario_file();
+    let scenario = scenario::Scenario::load(&file).expect("scenario");
+    let dir = std::env::temp_dir().join(format!("agent-cfg-keys-{}", std::process::id()));
+    agent::write_mission_keys(&scenario, &dir).expect("keys");
+    let d = dir.display().to_string();
+    let c = args(&["--id", "2", "--keys", &d])
+        .into_config()
+        .expect("valid");
+    assert_eq!(c.listen, "tls/127.0.0.1:9102");
+    assert_eq!(c.connect, vec!["tls/127.0.0.1:9100", "tls/127.0.0.1:9101"]);
+    assert_eq!(
+        c.security,
+        agent::Security::Tls(agent::KeyFiles::of(&dir, agent::Identity::Agent(2)))
+    );
+    // The zenoh config carries mTLS and a default-deny access control.
+    let z = agent::zenoh_config(&c).expect("zenoh config");
+    let json = format!("{z:?}");
+    assert!(json.contains("enable_mtls: Some(true)"), "{json}");
+    let acl = agent::access_control(&agent::Keys::new("cfg-test"), 3);
+    assert_eq!(acl["default_permission"], "deny");
+    assert_eq!(
+        acl["subjects"][1]["cert_common_names"][0],
+        "cbba-cfg-test-agent-1"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -82,7 +82,8 @@ fn write_scenario(dir: &Path, name: &str) -> PathBuf {
 }
 
 /// Agent `id` of `ports` (agent i listens on ports[i]), also connecting to
-/// `also` (a test session), with `extra` arguments.
+/// `also` (a test session), with `extra` arguments: over TLS when `extra`
+/// has `--keys DIR`, else plain TCP with `--insecure`.
 fn spawn(
     config: &Path,
     id: usize,
@@ -91,23 +92,31 @@ fn spawn(
     also: Option<u16>,
     extra: &[&str],
 ) -> Child {
+    let scheme = if extra.contains(&"--keys") {
+        "tls"
+    } else {
+        "tcp"
+    };
     let mut c = Command::new(bin());
     c.arg("--config")
         .arg(config)
         .args(["--id", &id.to_string()])
         .arg("--out")
         .arg(out)
-        .args(["--listen", &format!("tcp/127.0.0.1:{}", ports[id])]);
+        .args(["--listen", &format!("{scheme}/127.0.0.1:{}", ports[id])]);
+    if scheme == "tcp" {
+        c.arg("--insecure");
+    }
     if !extra.contains(&"--timeout") {
         c.args(["--timeout", "30"]);
     }
     for (j, p) in ports.iter().enumerate() {
         if j != id {
-            c.args(["--connect", &format!("tcp/127.0.0.1:{p}")]);
+            c.args(["--connect", &format!("{scheme}/127.0.0.1:{p}")]);
         }
     }
     if let Some(p) = also {
-        c.args(["--connect", &format!("tcp/127.0.0.1:{p}")]);
+        c.args(["--connect", &format!("{scheme}/127.0.0.1:{p}")]);
     }
     c.args(extra)
         .stdout(Stdio::null())
@@ -330,6 +339,7 @@ fn bad_arguments_exit_2_with_one_line() {
                 config.display().to_string(),
                 "--id".into(),
                 "0".into(),
+                "--insecure".into(),
                 "--netem".into(),
                 "loss=3".into(),
             ],
@@ -341,6 +351,7 @@ fn bad_arguments_exit_2_with_one_line() {
                 config.display().to_string(),
                 "--id".into(),
                 "0".into(),
+                "--insecure".into(),
                 "--listen".into(),
                 "nowhere".into(),
             ],
@@ -352,10 +363,32 @@ fn bad_arguments_exit_2_with_one_line() {
                 config.display().to_string(),
                 "--id".into(),
                 "0".into(),
+                "--insecure".into(),
                 "--timeout".into(),
                 "0".into(),
             ],
             "--timeout",
+        ),
+        (
+            vec![
+                "--config".into(),
+                config.display().to_string(),
+                "--id".into(),
+                "0".into(),
+            ],
+            "--keys: missing",
+        ),
+        (
+            vec![
+                "--config".into(),
+                config.display().to_string(),
+                "--id".into(),
+                "0".into(),
+                "--insecure".into(),
+                "--listen".into(),
+                "tls/127.0.0.1:9000".into(),
+            ],
+            "with --insecure every endpoint is tcp/",
         ),
     ];
     for (args, needle) in cases {
@@ -391,7 +424,183 @@ fn alone_it_times_out_with_exit_3_and_writes_its_state() {
     );
     assert!(String::from_utf8_lossy(&o.stderr).contains("--timeout"));
     let r = read_result(&out, 0);
+    assert_eq!(r.transport, Some(agent::TransportKind::TcpInsecure));
+    assert!(
+        std::fs::read_to_string(out.join("agent-0.log"))
+            .unwrap_or_default()
+            .contains("WARN") // the INSECURE line at start
+    );
     assert_eq!(r.status, AgentStatus::Timeout);
     assert_eq!(r.counters.messages_received, 0);
     assert!(!r.bundle.is_empty(), "it bid alone");
+}
+
+/// `cbba-agent keys` for the scenario in `dir`, into `dir/keys`.
+fn write_keys(config: &Path, dir: &Path) -> PathBuf {
+    let keys = dir.join("keys");
+    let o = Command::new(bin())
+        .args(["keys", "--config"])
+        .arg(config)
+        .arg("--out")
+        .arg(&keys)
+        .output()
+        .expect("run cbba-agent keys");
+    assert!(
+        o.status.success(),
+        "keys: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    keys
+}
+
+#[test]
+fn two_processes_agree_over_mtls_with_keys_from_the_key_tool() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = temp_dir("tls");
+    let config = write_scenario(&dir, "tls");
+    let keys = write_keys(&config, &dir);
+    let mut names: Vec<String> = std::fs::read_dir(&keys)
+        .expect("keys dir")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "agent-0.key",
+            "agent-0.pem",
+            "agent-1.key",
+            "agent-1.pem",
+            "ca.key",
+            "ca.pem",
+            "observer.key",
+            "observer.pem"
+        ]
+    );
+    for n in names.iter().filter(|n| n.ends_with(".key")) {
+        let mode = std::fs::metadata(keys.join(n))
+            .expect("meta")
+            .permissions()
+            .mode();
+        assert_eq!(mode & 0o777, 0o600, "{n}");
+    }
+    let out = dir.join("out");
+    let ports = [free_port(), free_port()];
+    let k = keys.display().to_string();
+    let children: Vec<Child> = (0..2)
+        .map(|i| spawn(&config, i, &out, &ports, None, &["--keys", &k]))
+        .collect();
+    let outputs: Vec<Output> = children
+        .into_iter()
+        .map(|c| wait(c, Duration::from_secs(40)))
+        .collect();
+    for (i, o) in outputs.iter().enumerate() {
+        assert!(
+            o.status.success(),
+            "agent {i}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+    let r: Vec<AgentResult> = (0..2).map(|i| read_result(&out, i)).collect();
+    for x in &r {
+        assert_eq!(x.status, AgentStatus::Done, "agent {}", x.id);
+        assert_eq!(x.transport, Some(agent::TransportKind::Tls));
+        assert!(x.counters.messages_received > 0, "{:?}", x.counters);
+        assert_eq!(x.counters.messages_rejected, 0, "{:?}", x.counters);
+    }
+    assert_eq!(r[0].digest, r[1].digest, "agents disagree");
+}
+
+#[test]
+fn bad_keys_exit_2_naming_the_file() {
+    let dir = temp_dir("badkeys");
+    let config = write_scenario(&dir, "badkeys");
+    let keys = write_keys(&config, &dir);
+    let other_dir = dir.join("other");
+    std::fs::create_dir_all(&other_dir).expect("dir");
+    let other = write_keys(&write_scenario(&other_dir, "another"), &other_dir);
+    let run = |args: &[&str]| {
+        let o = Command::new(bin()).args(args).output().expect("run");
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    let c = config.display().to_string();
+    let k = keys.display().to_string();
+    let missing = dir.join("nokeys").display().to_string();
+    let o = other.display().to_string();
+    // Agent 1 given agent 0's files: swap them in a copy.
+    let swapped = dir.join("swapped");
+    std::fs::create_dir_all(&swapped).expect("dir");
+    for f in ["ca.pem", "agent-0.key"] {
+        std::fs::copy(keys.join(f), swapped.join(f)).expect("copy");
+    }
+    std::fs::copy(keys.join("agent-0.pem"), swapped.join("agent-1.pem")).expect("copy");
+    std::fs::copy(keys.join("agent-0.key"), swapped.join("agent-1.key")).expect("copy");
+    let garbled = dir.join("garbled");
+    std::fs::create_dir_all(&garbled).expect("dir");
+    for f in ["ca.pem", "agent-0.pem"] {
+        std::fs::copy(keys.join(f), garbled.join(f)).expect("copy");
+    }
+    std::fs::write(garbled.join("agent-0.key"), "not a key").expect("write");
+    let sw = swapped.display().to_string();
+    let ga = garbled.display().to_string();
+    let unwritable = dir.join("file");
+    std::fs::write(&unwritable, "x").expect("write");
+    let cases: Vec<(Vec<&str>, String)> = vec![
+        (
+            vec!["--config", &c, "--id", "0", "--keys", &missing],
+            format!("{}: ", Path::new(&missing).join("ca.pem").display()),
+        ),
+        (
+            vec!["--config", &c, "--id", "0", "--keys", &o],
+            "not `cbba-agent-test-badkeys-agent-0`".into(),
+        ),
+        (
+            vec!["--config", &c, "--id", "1", "--keys", &sw],
+            "agent-1.pem: certificate is for `cbba-agent-test-badkeys-agent-0`".into(),
+        ),
+        (
+            vec!["--config", &c, "--id", "0", "--keys", &ga],
+            "agent-0.key: not a PEM private key".into(),
+        ),
+        (
+            vec!["--config", &c, "--id", "0", "--keys", &k, "--insecure"],
+            "--insecure".into(),
+        ),
+        (
+            vec![
+                "--config",
+                &c,
+                "--id",
+                "0",
+                "--keys",
+                &k,
+                "--listen",
+                "tcp/127.0.0.1:9000",
+            ],
+            "with --keys every endpoint is tls/".into(),
+        ),
+        (
+            vec!["keys", "--config", "/nonexistent.toml", "--out", &k],
+            "cannot read".into(),
+        ),
+    ];
+    for (args, needle) in cases {
+        let (code, err) = run(&args);
+        assert_eq!(code, Some(2), "{args:?}: {err}");
+        assert!(err.contains(&needle), "{args:?}: {err} (wanted {needle})");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+    // An unwritable keys folder (a file in the way): exit 2, naming it.
+    let (code, err) = run(&[
+        "keys",
+        "--config",
+        &c,
+        "--out",
+        &unwritable.join("k").display().to_string(),
+    ]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains(&unwritable.display().to_string()), "{err}");
 }

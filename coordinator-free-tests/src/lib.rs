@@ -69,7 +69,7 @@ mod rogue;
 
 pub use check::*;
 pub use observer::Observer;
-pub use rogue::RoguePublisher;
+pub use rogue::{Credentials, RoguePublisher};
 
 use agent::AgentResult;
 use scenario::Scenario;
@@ -104,6 +104,9 @@ pub enum HarnessError {
     Zenoh(String),
     #[error("{0} timed out")]
     Timeout(&'static str),
+    /// Writing the mission's keys.
+    #[error("keys: {0}")]
+    Keys(String),
 }
 
 /// `Result` with [`HarnessError`].
@@ -427,6 +430,12 @@ pub struct Mission {
     pub extra_args: Vec<String>,
     /// Environment for the agents (`RUST_LOG`, default `info,zenoh=warn`).
     pub rust_log: String,
+    /// Plain TCP (`--insecure`) instead of mTLS with [`Mission::keys`].
+    /// Default false: missions run as `scripts/run-mission.sh` does.
+    pub insecure: bool,
+    /// The mission's keys folder (`<out>/keys`, written by
+    /// [`agent::write_mission_keys`] at start).
+    pub keys: PathBuf,
     procs: Vec<Option<AgentProcess>>,
     spawns: Vec<usize>,
     started: Instant,
@@ -441,11 +450,17 @@ impl Mission {
         let slot = Slot::acquire();
         let scenario = Scenario::load(config)?;
         let n = scenario.agents.len();
+        let out = temp_dir(name)?;
+        let keys = out.join("keys");
+        agent::write_mission_keys(&scenario, &keys)
+            .map_err(|e| HarnessError::Keys(e.to_string()))?;
         Ok(Mission {
             name: name.to_string(),
             config: config.to_path_buf(),
             ports: free_ports(n)?,
-            out: temp_dir(name)?,
+            out,
+            insecure: false,
+            keys,
             agent_timeout: 60.0,
             extra_args: Vec::new(),
             rust_log: "info,zenoh=warn".into(),
@@ -462,9 +477,20 @@ impl Mission {
         self.scenario.agents.len()
     }
 
-    /// `tcp/127.0.0.1:<port of agent i>`.
+    /// `tls/127.0.0.1:<port of agent i>` (`tcp/...` when insecure).
     pub fn endpoint(&self, i: usize) -> String {
-        format!("tcp/127.0.0.1:{}", self.ports[i])
+        let scheme = if self.insecure { "tcp" } else { "tls" };
+        format!("{scheme}/127.0.0.1:{}", self.ports[i])
+    }
+
+    /// Every agent's endpoint, by id.
+    pub fn endpoints(&self) -> Vec<String> {
+        (0..self.n()).map(|i| self.endpoint(i)).collect()
+    }
+
+    /// The key files of `who` in [`Mission::keys`].
+    pub fn key_files(&self, who: agent::Identity) -> agent::KeyFiles {
+        agent::KeyFiles::of(&self.keys, who)
     }
 
     /// Spawns agent `id` (connecting to every other agent's port; the
@@ -495,6 +521,11 @@ impl Mission {
             .arg(format!("{}", self.agent_timeout));
         for j in (0..self.n()).filter(|&j| j != id) {
             cmd.arg("--connect").arg(self.endpoint(j));
+        }
+        if self.insecure {
+            cmd.arg("--insecure");
+        } else {
+            cmd.arg("--keys").arg(&self.keys);
         }
         cmd.args(extra)
             .env("RUST_LOG", &self.rust_log)
@@ -592,10 +623,15 @@ impl Mission {
         Ok(r)
     }
 
-    /// An [`Observer`] connected to every agent's endpoint.
+    /// An [`Observer`] connected to every agent's endpoint (with the
+    /// read-only `observer` certificate unless the mission is insecure).
     pub fn observer(&self) -> Result<Observer> {
-        let eps: Vec<String> = (0..self.n()).map(|i| self.endpoint(i)).collect();
-        Observer::connect(&self.scenario, &eps)
+        let cred = if self.insecure {
+            Credentials::None
+        } else {
+            Credentials::Identity(self.key_files(agent::Identity::Observer))
+        };
+        Observer::connect(&self.scenario, &self.endpoints(), &cred)
     }
 
     /// Sends SIGTERM to agent `id` (a graceful stop).

@@ -26,14 +26,20 @@ pub struct Observer {
 const LIMIT: Duration = Duration::from_secs(10);
 
 impl Observer {
-    /// Connects to `endpoints` (the agents' listen endpoints) and listens.
-    pub fn connect(scenario: &Scenario, endpoints: &[String]) -> Result<Observer, HarnessError> {
+    /// Connects to `endpoints` (the agents' listen endpoints), presenting
+    /// `cred` (the mission's `observer` certificate over TLS: the agents'
+    /// access control lets it subscribe and nothing else), and listens.
+    pub fn connect(
+        scenario: &Scenario,
+        endpoints: &[String],
+        cred: &crate::Credentials,
+    ) -> Result<Observer, HarnessError> {
         let rt = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(1)
             .enable_all()
             .build()
             .map_err(HarnessError::Runtime)?;
-        let c = crate::rogue::client_config(endpoints).map_err(HarnessError::Zenoh)?;
+        let c = crate::rogue::client_config(endpoints, cred).map_err(HarnessError::Zenoh)?;
         let n = scenario.agents.len();
         let (hash, tasks) = (scenario.mission_hash(), scenario.tasks.len());
         let keys = Keys::new(&scenario.mission.name);

@@ -15,5 +15,6 @@ mod missions {
     pub mod partition;
     pub mod rogue;
     pub mod slow;
+    pub mod tls;
     pub mod topology;
 }

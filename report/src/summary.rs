@@ -31,7 +31,7 @@
 
 use crate::check::check;
 use crate::traj::Separation;
-use cbba_results::{AgentResult, AgentStatus};
+use cbba_results::{AgentResult, AgentStatus, TransportKind};
 use scenario::{NetemConfig, Scenario};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -245,6 +245,14 @@ pub struct Summary {
     pub gcs_solves: u64,
     pub cache_hits: u64,
     pub wall_time_s: f64,
+    /// Agents that ran over plain TCP without authentication
+    /// (`--insecure`); the table says so in capitals.
+    #[serde(default)]
+    pub insecure_agents: Vec<usize>,
+    /// Agents whose result does not say which transport they ran over
+    /// (files from before the field).
+    #[serde(default)]
+    pub transport_unknown: Vec<usize>,
     /// The run counts: see the module docs.
     pub ok: bool,
     /// Why not, most fundamental first; `problems[0]` is the one-line reason.
@@ -497,6 +505,15 @@ pub fn summarize(
     let agreement_time_s = latest(|r| r.agreed_after_s);
     let first_bundle_time_s = latest(|r| r.first_bundle_s);
     let max_publish_gap_ms = latest(|r| Some(r.max_publish_gap_ms));
+    let ran_over = |k: Option<TransportKind>| -> Vec<usize> {
+        alive
+            .iter()
+            .filter(|r| r.transport == k)
+            .map(|r| r.id)
+            .collect()
+    };
+    let insecure_agents = ran_over(Some(TransportKind::TcpInsecure));
+    let transport_unknown = ran_over(None);
     Ok(Summary {
         mission: scenario.mission.name.clone(),
         mission_hash: format!("{:016x}", scenario.mission_hash()),
@@ -527,6 +544,8 @@ pub fn summarize(
         first_bundle_time_s,
         max_publish_gap_ms,
         wall_time_s,
+        insecure_agents,
+        transport_unknown,
         problems,
         notes,
     })

@@ -48,6 +48,20 @@ pub fn render(s: &Summary) -> String {
         s.seed,
         netem
     );
+    if !s.insecure_agents.is_empty() {
+        let _ = writeln!(
+            o,
+            "INSECURE: plain TCP, no authentication (--insecure; agents {:?})",
+            s.insecure_agents
+        );
+    }
+    if !s.transport_unknown.is_empty() {
+        let _ = writeln!(
+            o,
+            "transport not recorded by agents {:?} (results from before TLS)",
+            s.transport_unknown
+        );
+    }
     let _ = writeln!(o);
 
     // Agents.

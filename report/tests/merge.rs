@@ -159,6 +159,7 @@ fn result(s: &Scenario, id: usize, path: &[&str], winners: &[Option<usize>]) -> 
         agreed_after_s: Some(2.0 + id as f64 / 4.0),
         max_publish_gap_ms: 100.0 + id as f64,
         wall_time_s: 5.0,
+        transport: Some(cbba_results::TransportKind::Tls),
     }
 }
 

@@ -13,4 +13,4 @@ mod types;
 pub use error::{Result, ResultsError};
 pub use file::{read_result, result_path, write_result};
 pub use ports::{free_ports, listen_port_range};
-pub use types::{AgentResult, AgentStatus, Counters, LegResult, TaskView};
+pub use types::{AgentResult, AgentStatus, Counters, LegResult, TaskView, TransportKind};

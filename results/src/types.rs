@@ -158,4 +158,18 @@ pub struct AgentResult {
     pub max_publish_gap_ms: f64,
     /// Seconds from process start to writing this file.
     pub wall_time_s: f64,
+    /// How it talked to its peers (`None`: a file from before this field).
+    #[serde(default)]
+    pub transport: Option<TransportKind>,
+}
+
+/// The link an agent ran over (issue 13).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum TransportKind {
+    /// mTLS with the mission's certificates and zenoh access control.
+    #[serde(rename = "tls")]
+    Tls,
+    /// Plain TCP, no authentication (`--insecure`).
+    #[serde(rename = "tcp-insecure")]
+    TcpInsecure,
 }

@@ -1,15 +1,22 @@
-//! `cbba-agent --config FILE --id N [--out DIR] [--netem SPEC] [--listen EP]
-//! [--connect EP]... [--timeout S] [--split-after S] [--linger S]`
+//! `cbba-agent --config FILE --id N (--keys DIR | --insecure) [--out DIR]
+//! [--netem SPEC] [--listen EP] [--connect EP]... [--timeout S]
+//! [--split-after S] [--linger S]`
+//!
+//! `cbba-agent keys --config FILE --out DIR`: writes the mission's keys.
 //!
 //! Exit codes: 0 done (or split), 1 environment failure (zenoh, files),
 //! 2 bad arguments or config, 3 timeout, 130 interrupted.
 
-use agent::{AgentStatus, Args};
+use agent::{AgentStatus, Args, KeysArgs};
 use clap::Parser;
 use std::process::ExitCode;
 use tracing_subscriber::EnvFilter;
 
 fn main() -> ExitCode {
+    // A subcommand by its first word, so the agent's own flags stay flat.
+    if std::env::args_os().nth(1).is_some_and(|a| a == "keys") {
+        return keys(KeysArgs::parse_from(std::env::args_os().skip(1)));
+    }
     let args = Args::parse();
     let config = match args.into_config() {
         Ok(c) => c,
@@ -109,5 +116,21 @@ fn shutdown_signal() -> agent::Result<impl std::future::Future<Output = ()>> {
         Ok(async {
             let _ = tokio::signal::ctrl_c().await;
         })
+    }
+}
+
+/// `cbba-agent keys`: exit 0 with the files listed, or 2 with one line.
+fn keys(args: KeysArgs) -> ExitCode {
+    match args.run() {
+        Ok(files) => {
+            for f in files {
+                println!("{}", f.display());
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("cbba-agent keys: {e}");
+            ExitCode::from(2)
+        }
     }
 }

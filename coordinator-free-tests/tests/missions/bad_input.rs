@@ -10,6 +10,10 @@ fn rejects(args: &[&str], needles: &[&str]) {
     let port = free_ports(1).expect("port")[0];
     let listen = format!("tcp/127.0.0.1:{port}");
     let mut all: Vec<&str> = args.to_vec();
+    // Plain TCP here: these cases are about the scenario and the flags.
+    if !args.iter().any(|a| *a == "--keys" || *a == "--insecure") {
+        all.push("--insecure");
+    }
     if !args.iter().any(|a| a.starts_with("--listen")) {
         all.extend(["--listen", &listen, "--connect", &listen]);
     }

@@ -29,7 +29,13 @@ pub fn run_within(
     limit: Duration,
 ) -> anyhow::Result<(Mission, Vec<AgentResult>)> {
     let mut m = Mission::start(name, config)?;
-    m.extra_args = extra.iter().map(|s| s.to_string()).collect();
+    // `--insecure` is the mission's (endpoints and observer follow it).
+    m.insecure = extra.contains(&"--insecure");
+    m.extra_args = extra
+        .iter()
+        .filter(|s| **s != "--insecure")
+        .map(|s| s.to_string())
+        .collect();
     m.agent_timeout = (limit.as_secs_f64() - 10.0).max(5.0);
     let r = m.run_to_end(limit)?;
     Ok((m, r))

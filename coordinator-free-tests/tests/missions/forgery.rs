@@ -1,4 +1,5 @@
-//! Issue 13's attack over plain TCP (no mTLS yet): an independent zenoh
+//! Issue 13's attack over plain TCP (`--insecure`, explicitly: over mTLS
+//! the forger could not connect, see tls.rs): an independent zenoh
 //! session captures agent 0's real state and republishes forged copies on
 //! agent 0's key while the team auctions: a counter pinned near 2^64, a
 //! counter just beyond the receivers' clock slack, and every task claimed
@@ -16,11 +17,12 @@ fn unix_ms() -> u64 {
         .map_or(0, |d| d.as_millis() as u64)
 }
 
-/// The three forgeries of agent 0's real message `real`.
-fn forgeries(real: &StateMessage, max_bid: f64) -> Vec<StateMessage> {
+/// The three forgeries of an agent's real message `real` (also used over
+/// mTLS by tls.rs).
+pub fn forgeries(real: &StateMessage, max_bid: f64) -> Vec<StateMessage> {
     let claim_all = |mut m: StateMessage| {
         m.cbba.y = vec![max_bid * 1e6; m.cbba.y.len()];
-        m.cbba.z = vec![Some(0); m.cbba.z.len()];
+        m.cbba.z = vec![Some(m.cbba.sender); m.cbba.z.len()];
         m
     };
     let mut pinned = claim_all(real.clone());
@@ -38,11 +40,12 @@ fn forgeries(real: &StateMessage, max_bid: f64) -> Vec<StateMessage> {
 #[test]
 fn forged_counters_and_bids_on_an_agents_key_are_rejected_and_change_nothing() -> anyhow::Result<()>
 {
-    let (b, base) = run("forgery-baseline", &fixture("rogue.toml"), &[])?;
+    let (b, base) = run("forgery-baseline", &fixture("rogue.toml"), &["--insecure"])?;
     assert_team(&b.scenario, &base, true);
     drop(b);
 
     let mut m = Mission::start("forgery", &fixture("rogue.toml"))?;
+    m.insecure = true;
     let max_bid = InputLimits::from_scenario(&m.scenario).max_bid;
     m.spawn_all()?;
     let obs = m.observer()?;
@@ -52,8 +55,7 @@ fn forged_counters_and_bids_on_an_agents_key_are_rejected_and_change_nothing() -
     );
     let real = obs.latest(0).expect("agent 0 heard");
     drop(obs);
-    let endpoints: Vec<String> = (0..m.n()).map(|i| m.endpoint(i)).collect();
-    let rogue = RoguePublisher::connect(&endpoints)?;
+    let rogue = RoguePublisher::connect(&m.endpoints())?;
     let key = Keys::new(&m.scenario.mission.name).state(0);
     let mut sent = 0u64;
     let t0 = Instant::now();
@@ -74,6 +76,9 @@ fn forged_counters_and_bids_on_an_agents_key_are_rejected_and_change_nothing() -
     describe(&m, &r);
     eprintln!("cfst: forger sent {sent} messages on agent 0's key");
     assert_team(&m.scenario, &r, true);
+    for a in &r {
+        assert_eq!(a.transport, Some(agent::TransportKind::TcpInsecure));
+    }
     for a in r.iter().filter(|a| a.id != 0) {
         assert!(
             a.counters.messages_rejected > 0,

@@ -3,6 +3,8 @@
 //! oversized messages, another mission's hash, a wrong wire version, NaN
 //! bids, impostor sender ids, keys without a valid id. The agents survive,
 //! count the rejects and reach the same outcome as without the rogue.
+//! Over plain TCP (`--insecure`): this is the decoder's hardening, which
+//! holds whatever the transport; over mTLS the rogue could not connect.
 
 use super::common::*;
 use agent::{Gossip, Keys, Reject, StateMessage, MAX_MESSAGE_BYTES, WIRE_VERSION};
@@ -100,11 +102,12 @@ fn junk_is_really_rejected_by_the_agents_decoder() -> anyhow::Result<()> {
 #[test]
 fn rogue_publisher_is_survived_and_changes_nothing() -> anyhow::Result<()> {
     // Baseline without the rogue.
-    let (_b, base) = run("rogue-baseline", &fixture("rogue.toml"), &[])?;
+    let (_b, base) = run("rogue-baseline", &fixture("rogue.toml"), &["--insecure"])?;
     assert_team(&_b.scenario, &base, true);
     drop(_b);
 
     let mut m = Mission::start("rogue", &fixture("rogue.toml"))?;
+    m.insecure = true;
     m.spawn_all()?;
     let obs = m.observer()?;
     assert!(
@@ -112,8 +115,7 @@ fn rogue_publisher_is_survived_and_changes_nothing() -> anyhow::Result<()> {
         "not every agent was heard on the wire within 10 s"
     );
     drop(obs);
-    let endpoints: Vec<String> = (0..m.n()).map(|i| m.endpoint(i)).collect();
-    let rogue = RoguePublisher::connect(&endpoints)?;
+    let rogue = RoguePublisher::connect(&m.endpoints())?;
     let keys = Keys::new(&m.scenario.mission.name);
     let mut sent = 0u64;
     let t0 = Instant::now();
