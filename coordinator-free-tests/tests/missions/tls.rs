@@ -1,6 +1,6 @@
 //! Issue 13 over mTLS with zenoh access control (the default transport):
 //! a session without a certificate cannot take part at all, and agent 1's
-//! own certificate cannot put on agent 2's key. Both replay the forgeries
+//! own certificate (nor the observer's) cannot put on agent 2's key. Both replay the forgeries
 //! of forgery.rs (counter pinned near 2^64, counter beyond the clock
 //! slack, every task claimed with a huge bid); the outcome and the
 //! agreement time are the undisturbed run's, and no agent saw a single
@@ -140,22 +140,27 @@ fn agent_1s_certificate_cannot_publish_on_agent_2s_key() -> anyhow::Result<()> {
         );
         std::thread::sleep(Duration::from_millis(50));
     }
+    // And the read-only observer certificate: it may subscribe, not put.
+    let as_observer = RoguePublisher::connect_as(
+        &m.endpoints(),
+        &Credentials::Identity(m.key_files(Identity::Observer)),
+    )?;
     let keys = Keys::new(&m.scenario.mission.name);
     let (mut sent, t0) = (0u64, Instant::now());
     while t0.elapsed() < Duration::from_secs(2) {
         for f in forgeries(&real, max_bid) {
             as_1.put(&keys.state(2), f.encode())?;
             as_1.put(&keys.plan(2), b"[]".to_vec())?;
-            sent += 2;
+            as_observer.put(&keys.state(2), f.encode())?;
+            sent += 3;
+        }
+        // The links stay up under the forgeries (the agents exit when done).
+        if sent == 9 {
+            assert_eq!(as_1.peers()?, m.n(), "links dropped by the first forgeries");
         }
         std::thread::sleep(Duration::from_millis(50));
     }
-    assert_eq!(
-        as_1.peers()?,
-        m.n(),
-        "links dropped: the test would prove nothing"
-    );
     let res = judge(m, &base, sent);
-    drop(as_1);
+    drop((as_1, as_observer));
     res
 }
