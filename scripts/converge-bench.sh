@@ -5,6 +5,8 @@
 #   scripts/converge-bench.sh [CONFIG] [RUNS] [-- extra cbba-agent args, e.g. --netem loss=0.3]
 #
 # Default CONFIG configs/paper-exp2.toml, RUNS 5. Prints each run and the median.
+# Over mTLS with fresh mission keys (cbba-agent keys) unless the extra args
+# say --insecure (plain TCP).
 # Needs the release build of the test suite: cargo test --workspace --release --no-run.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
@@ -18,13 +20,17 @@ bin="$root/target/release/cbba-agent"
 n=$(python3 -c "import tomllib,sys;print(len(tomllib.load(open(sys.argv[1],'rb'))['agents']))" "$config")
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
+security=(--keys "$work/keys")
+for a in "${extra[@]+"${extra[@]}"}"; do [[ "$a" == "--insecure" ]] && security=(); done
+[[ ${#security[@]} -eq 0 ]] || "$bin" keys --config "$config" --out "$work/keys" >/dev/null
 times=()
 for r in $(seq 1 "$runs"); do
   out="$work/run-$r"
   t0=$(date +%s.%N)
   pids=()
   for ((i = 0; i < n; i++)); do
-    "$bin" --config "$config" --id "$i" --out "$out" --timeout 60 "${extra[@]}" 2>>"$work/stderr" &
+    "$bin" --config "$config" --id "$i" --out "$out" --timeout 60 "${security[@]+"${security[@]}"}" \
+      "${extra[@]+"${extra[@]}"}" 2>>"$work/stderr" &
     pids+=($!)
   done
   rc=0
@@ -48,7 +54,8 @@ for t in rs[0]["tasks"]:
 conv = max(r["converged_after_s"] for r in rs)
 drop = sum(r["counters"]["netem_dropped"] for r in rs)
 st = ",".join(sorted({r["status"] for r in rs}))
-print(f"status={st} agreed={agreed} conflict_free={ok} tasks={len(winners)} converged_after_s={conv:.3f} netem_dropped={drop}")
+tr = ",".join(sorted({str(r.get("transport")) for r in rs}))
+print(f"transport={tr} status={st} agreed={agreed} conflict_free={ok} tasks={len(winners)} converged_after_s={conv:.3f} netem_dropped={drop}")
 PY
 )
   echo "run $r: wall ${wall}s exit=$rc $check"

@@ -6,7 +6,7 @@ set -uo pipefail
 usage() {
     cat <<'EOF'
 Usage: scripts/fault-sweep.sh [CONFIG] [--out DIR] [--losses "L..."] [--delays "MS..."]
-                              [--seeds "S..."] [--timeout S] [--no-build]
+                              [--seeds "S..."] [--timeout S] [--insecure] [--no-build]
 
 Runs scripts/run-mission.sh once per (loss, delay, seed), every agent with
 `--netem loss=L,delay=MSms`, and the mission seed set to S in a copy of CONFIG
@@ -33,6 +33,8 @@ keeps its summary.json, agent logs and run.txt (the run's printed table).
   --delays    milliseconds [default: "0 50 200"]
   --seeds     [default: "1 2 3"]
   --timeout S per-agent agreement timeout [default: 60]
+  --insecure  plain TCP without authentication (run-mission.sh --insecure);
+              by default every run gets fresh mission keys and mTLS
   --no-build  use the release binaries as they are
 
 Exit status: 0 when the sweep ran (runs that fail are data, in the CSV);
@@ -43,6 +45,7 @@ EOF
 die() { echo "fault-sweep.sh: $*" >&2; exit 2; }
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+SECURITY=()
 CONFIG=""
 OUT=""
 LOSSES="0 0.1 0.3 0.5"
@@ -58,6 +61,7 @@ while [ $# -gt 0 ]; do
         --delays) [ $# -ge 2 ] || die "--delays needs values"; DELAYS="$2"; shift 2 ;;
         --seeds) [ $# -ge 2 ] || die "--seeds needs values"; SEEDS="$2"; shift 2 ;;
         --timeout) [ $# -ge 2 ] || die "--timeout needs seconds"; TIMEOUT="$2"; shift 2 ;;
+        --insecure) SECURITY=(--insecure); shift ;;
         --no-build) BUILD=0; shift ;;
         -*) die "unknown option $1 (see --help)" ;;
         *) [ -z "$CONFIG" ] || die "one CONFIG only"; CONFIG="$1"; shift ;;
@@ -101,7 +105,8 @@ for s in $SEEDS; do
             mkdir -p "$run"
             t0="$(date +%s.%N)"
             "$ROOT/scripts/run-mission.sh" "$cfg" --out "$run" --netem "loss=$l,delay=${d}ms" \
-                --timeout "$TIMEOUT" --no-build --no-pictures --quiet >"$run/run.txt" 2>&1
+                --timeout "$TIMEOUT" "${SECURITY[@]+"${SECURITY[@]}"}" --no-build --no-pictures --quiet \
+                >"$run/run.txt" 2>&1
             rc=$?
             t1="$(date +%s.%N)"
             verdict="$(grep -E '^RESULT:' "$run/run.txt" | tail -n 1)"

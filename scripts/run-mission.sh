@@ -6,8 +6,8 @@ set -uo pipefail
 usage() {
     cat <<'EOF'
 Usage: scripts/run-mission.sh [CONFIG] [--out DIR] [--netem SPEC] [--kill ID@SECONDS]...
-                              [--timeout S] [--no-build] [--no-pictures] [--quiet]
-                              [--agents-args ARG...]
+                              [--timeout S] [--insecure] [--no-build] [--no-pictures]
+                              [--quiet] [--agents-args ARG...]
 
 Runs a mission: one `cbba-agent` OS process per agent of CONFIG, talking over
 zenoh on 127.0.0.1, no coordinator. Then `cbba-report mission` merges their
@@ -28,6 +28,10 @@ and writes SVG pictures into DIR.
   --timeout S        agents give up after S seconds without agreement
                      [default: 300; ST-GCS planning can take minutes];
                      the runner stops everything S+30 s in.
+  --insecure         plain TCP without authentication (the report says
+                     INSECURE); by default the runner writes fresh mission
+                     keys into DIR/keys (`cbba-agent keys`) and the agents
+                     talk mTLS with zenoh access control (README, Security)
   --no-build         use the binaries in the target dir as they are (otherwise
                      `cargo test --workspace --release --no-run` first: the
                      very build `cargo test --workspace --release` makes, so
@@ -40,8 +44,8 @@ and writes SVG pictures into DIR.
 
 Ports: the runner asks `cbba-report free-ports N` for N distinct free ports
 (below the ephemeral range, probed together, then released) and gives agent i
-`--listen tcp/127.0.0.1:P_i` and `--connect tcp/127.0.0.1:P_j` for every
-other j, so two runs at once do not collide (the scenario's base_port is not
+`--listen tls/127.0.0.1:P_i` and `--connect tls/127.0.0.1:P_j` for every
+other j (tcp/ with --insecure), so two runs at once do not collide (the scenario's base_port is not
 used). A port taken by another process in the instant between is reported by
 that agent as a zenoh error.
 
@@ -72,6 +76,7 @@ PICTURES=1
 QUIET=0
 KILLS=()
 AGENT_ARGS=()
+INSECURE=0
 
 while [ $# -gt 0 ]; do
     case "$1" in
@@ -84,6 +89,7 @@ while [ $# -gt 0 ]; do
         --kill=*) KILLS+=("${1#--kill=}"); shift ;;
         --timeout) [ $# -ge 2 ] || die "--timeout needs seconds"; TIMEOUT="$2"; shift 2 ;;
         --timeout=*) TIMEOUT="${1#--timeout=}"; shift ;;
+        --insecure) INSECURE=1; shift ;;
         --no-build) BUILD=0; shift ;;
         --no-pictures) PICTURES=0; shift ;;
         --quiet) QUIET=1; shift ;;
@@ -141,6 +147,16 @@ fi
 rm -f "$OUT"/agent-*.json "$OUT"/.agent-*.json.tmp "$OUT"/agent-*.log "$OUT"/agent-*.stderr \
       "$OUT"/agent-*.stdout "$OUT"/summary.json "$OUT"/*.svg "$OUT"/.killed-* "$OUT"/.pid-*
 
+# Transport: fresh mission keys (mTLS + access control) unless --insecure.
+if [ "$INSECURE" = 1 ]; then
+    SCHEME=tcp
+    SECURITY=(--insecure)
+else
+    SCHEME=tls
+    "$AGENT" keys --config "$CONFIG" --out "$OUT/keys" >/dev/null || exit 2
+    SECURITY=(--keys "$OUT/keys")
+fi
+
 mapfile -t PORTS < <("$REPORT" free-ports "$N") || true
 [ "${#PORTS[@]}" -eq "$N" ] || die "could not find $N free ports on 127.0.0.1"
 
@@ -167,14 +183,15 @@ NETEM_ARGS=()
 for ((i = 0; i < N; i++)); do
     CONNECT=()
     for ((j = 0; j < N; j++)); do
-        [ "$j" -eq "$i" ] || CONNECT+=(--connect "tcp/127.0.0.1:${PORTS[$j]}")
+        [ "$j" -eq "$i" ] || CONNECT+=(--connect "$SCHEME/127.0.0.1:${PORTS[$j]}")
     done
     # A wrapper per agent waits for it and exits with its code; bash's
     # "Killed" job notice for a SIGKILLed agent goes to the wrapper's
     # silenced stderr instead of the terminal.
     (
         "$AGENT" --config "$CONFIG" --id "$i" --out "$OUT" \
-            --listen "tcp/127.0.0.1:${PORTS[$i]}" "${CONNECT[@]+"${CONNECT[@]}"}" \
+            --listen "$SCHEME/127.0.0.1:${PORTS[$i]}" "${CONNECT[@]+"${CONNECT[@]}"}" \
+            "${SECURITY[@]}" \
             "${NETEM_ARGS[@]+"${NETEM_ARGS[@]}"}" --timeout "$TIMEOUT" \
             "${AGENT_ARGS[@]+"${AGENT_ARGS[@]}"}" \
             >"$OUT/agent-$i.stdout" 2>"$OUT/agent-$i.stderr" &
@@ -191,7 +208,8 @@ for ((i = 0; i < N; i++)); do
     for _ in $(seq 100); do [ -s "$OUT/.pid-$i" ] && break; sleep 0.01; done
     APIDS[$i]="$(cat "$OUT/.pid-$i" 2>/dev/null)"
 done
-[ "$QUIET" = 1 ] || echo "run-mission.sh: $MISSION: $N agents on ports ${PORTS[*]}, out $OUT${NETEM:+, netem $NETEM}"
+[ "$QUIET" = 1 ] || echo "run-mission.sh: $MISSION: $N agents on $SCHEME ports ${PORTS[*]}, out $OUT${NETEM:+, netem $NETEM}"
+[ "$INSECURE" = 0 ] || echo "run-mission.sh: INSECURE: plain TCP, no authentication (--insecure)" >&2
 
 # Faults: one timer per --kill, so the SIGKILL lands on time (not on the
 # progress tick). It kills only an agent still running without a result and
