@@ -4,9 +4,11 @@
 //! # Model
 //!
 //! A test is a *mission*: a scenario file (a fixture under `fixtures/`), N
-//! agent processes, each `cbba-agent --config F --id i --listen
-//! tcp/127.0.0.1:pᵢ --connect tcp/127.0.0.1:pⱼ (j ≠ i) --out D`, on ports pᵢ
-//! that were free when the test started, writing `D/agent-i.json`
+//! agent processes, each `cbba-agent --config F --id i --keys D/keys
+//! --listen tls/127.0.0.1:pᵢ --connect tls/127.0.0.1:pⱼ (j ≠ i) --out D`,
+//! on ports pᵢ that were free when the test started (mTLS with fresh
+//! mission keys written by [`Mission::start`]; `tcp/` and `--insecure`
+//! when [`Mission::insecure`] is set), writing `D/agent-i.json`
 //! ([`agent::AgentResult`]). The distributed outcome is then judged from
 //! those files alone by the mission report's invariant checker
 //! ([`report::check`], docs/DESIGN.md §9): agreement (equal digests and
@@ -15,7 +17,8 @@
 //! completeness, the verifier and bid arrival = committed arrival. Every
 //! result read through [`Mission::results`] must also show a live loop:
 //! at most 2 × `heartbeat_ms` between two of the agent's publications.
-//! Facts during a run come from the wire ([`Observer`]), never from logs.
+//! Facts during a run come from the wire ([`Observer`], presenting the
+//! mission's read-only `observer` certificate), never from logs.
 //!
 //! # Getting the binary
 //!

@@ -826,3 +826,27 @@ fn cli_errors_are_one_line_exit_2_and_failures_exit_1() {
     assert!(ports[0] != ports[1] && ports[1] != ports[2] && ports[0] != ports[2]);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn an_insecure_agent_is_announced_in_the_table() {
+    let s = scenario();
+    let secure = summarize(&s, &loaded(good(&s)), &RunInfo::default());
+    assert!(secure.insecure_agents.is_empty());
+    assert!(!report::render_table(&secure).contains("INSECURE"));
+    let mut rs = good(&s);
+    rs[1].transport = Some(cbba_results::TransportKind::TcpInsecure);
+    rs[2].transport = None;
+    let sum = summarize(&s, &loaded(rs), &RunInfo::default());
+    assert!(
+        sum.ok,
+        "insecure is announced, not a failure: {:?}",
+        sum.problems
+    );
+    assert_eq!(sum.insecure_agents, vec![1]);
+    assert_eq!(sum.transport_unknown, vec![2]);
+    let table = report::render_table(&sum);
+    assert!(
+        table.contains("INSECURE: plain TCP, no authentication (--insecure; agents [1])"),
+        "{table}"
+    );
+}
