@@ -69,6 +69,7 @@ pub struct Args {
 #[derive(Debug, Clone, clap::Parser)]
 #[command(
     name = "cbba-agent keys",
+    bin_name = "cbba-agent keys",
     about = "Writes a mission's keys: ca.pem + ca.key, agent-<i>.pem + agent-<i>.key for every \
              agent, observer.pem + observer.key (private keys mode 0600). Certificates' common \
              names: cbba-<mission>-agent-<i>, cbba-<mission>-observer; SANs 127.0.0.1, localhost."
