@@ -22,6 +22,11 @@
 //! [`StateMessage`] (version, mission hash, CBBA message, digest, gossip),
 //! size-limited and validated; rejects are counted, never fatal.
 //!
+//! Transport: zenoh `tls/` links with client certificates of the mission
+//! CA and zenoh access control by certificate common name ([`KeyFiles`],
+//! [`access_control`], `cbba-agent keys` writes the files); plain TCP only
+//! with `--insecure` ([`Security`]).
+//!
 //! The committed plan is published once, as JSON of `Vec<LegResult>`, on
 //! `cbba/<mission>/plan/<id>`, and written with the final state to
 //! `<out>/agent-<id>.json` ([`AgentResult`]); logs go to
