@@ -100,8 +100,8 @@ fn forged_counters_and_bids_on_an_agents_key_are_rejected_and_change_nothing() -
     let (t_base, t_attack) = (agreed(&base), agreed(&r));
     eprintln!("cfst: agreement {t_base:.2} s undisturbed, {t_attack:.2} s under forgery");
     assert!(
-        t_attack <= t_base + 2.0,
-        "agreement held off: {t_attack:.2} s against {t_base:.2} s"
+        (t_attack - t_base).abs() <= 2.0,
+        "agreement {t_attack:.2} s under forgery against {t_base:.2} s undisturbed (must be within 2 s)"
     );
     Ok(())
 }
