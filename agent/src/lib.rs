@@ -22,6 +22,11 @@
 //! [`StateMessage`] (version, mission hash, CBBA message, digest, gossip),
 //! size-limited and validated; rejects are counted, never fatal.
 //!
+//! Transport: zenoh `tls/` links with client certificates of the mission
+//! CA and zenoh access control by certificate common name ([`KeyFiles`],
+//! [`access_control`], `cbba-agent keys` writes the files); plain TCP only
+//! with `--insecure` ([`Security`]).
+//!
 //! The committed plan is published once, as JSON of `Vec<LegResult>`, on
 //! `cbba/<mission>/plan/<id>`, and written with the final state to
 //! `<out>/agent-<id>.json` ([`AgentResult`]); logs go to
@@ -37,6 +42,7 @@ mod config;
 mod error;
 mod guard;
 mod inbox;
+mod keys;
 mod node;
 mod planner;
 mod runtime;
@@ -44,12 +50,14 @@ mod transport;
 mod wire;
 
 pub use cbba_results::{
-    read_result, result_path, write_result, AgentResult, AgentStatus, Counters, LegResult, TaskView,
+    read_result, result_path, write_result, AgentResult, AgentStatus, Counters, LegResult,
+    TaskView, TransportKind,
 };
-pub use config::{AgentConfig, Args};
+pub use config::{AgentConfig, Args, KeysArgs, Security};
 pub use error::{AgentError, Result};
 pub use guard::{max_bid, InputLimits, DEFAULT_CLOCK_SLACK_MS};
 pub use inbox::{Inbox, InboxStats};
+pub use keys::{access_control, insert_tls, write_mission_keys, Identity, KeyFiles};
 pub use node::{Action, Event, Node, NodeConfig, NodeCounters};
 pub use runtime::run;
 pub use transport::{publish_limit, zenoh_config, Inbound, Transport};

@@ -4,9 +4,11 @@
 //! # Model
 //!
 //! A test is a *mission*: a scenario file (a fixture under `fixtures/`), N
-//! agent processes, each `cbba-agent --config F --id i --listen
-//! tcp/127.0.0.1:pᵢ --connect tcp/127.0.0.1:pⱼ (j ≠ i) --out D`, on ports pᵢ
-//! that were free when the test started, writing `D/agent-i.json`
+//! agent processes, each `cbba-agent --config F --id i --keys D/keys
+//! --listen tls/127.0.0.1:pᵢ --connect tls/127.0.0.1:pⱼ (j ≠ i) --out D`,
+//! on ports pᵢ that were free when the test started (mTLS with fresh
+//! mission keys written by [`Mission::start`]; `tcp/` and `--insecure`
+//! when [`Mission::insecure`] is set), writing `D/agent-i.json`
 //! ([`agent::AgentResult`]). The distributed outcome is then judged from
 //! those files alone by the mission report's invariant checker
 //! ([`report::check`], docs/DESIGN.md §9): agreement (equal digests and
@@ -15,7 +17,8 @@
 //! completeness, the verifier and bid arrival = committed arrival. Every
 //! result read through [`Mission::results`] must also show a live loop:
 //! at most 2 × `heartbeat_ms` between two of the agent's publications.
-//! Facts during a run come from the wire ([`Observer`]), never from logs.
+//! Facts during a run come from the wire ([`Observer`], presenting the
+//! mission's read-only `observer` certificate), never from logs.
 //!
 //! # Getting the binary
 //!
@@ -69,7 +72,7 @@ mod rogue;
 
 pub use check::*;
 pub use observer::Observer;
-pub use rogue::RoguePublisher;
+pub use rogue::{Credentials, RoguePublisher};
 
 use agent::AgentResult;
 use scenario::Scenario;
@@ -104,6 +107,9 @@ pub enum HarnessError {
     Zenoh(String),
     #[error("{0} timed out")]
     Timeout(&'static str),
+    /// Writing the mission's keys.
+    #[error("keys: {0}")]
+    Keys(String),
 }
 
 /// `Result` with [`HarnessError`].
@@ -427,6 +433,12 @@ pub struct Mission {
     pub extra_args: Vec<String>,
     /// Environment for the agents (`RUST_LOG`, default `info,zenoh=warn`).
     pub rust_log: String,
+    /// Plain TCP (`--insecure`) instead of mTLS with [`Mission::keys`].
+    /// Default false: missions run as `scripts/run-mission.sh` does.
+    pub insecure: bool,
+    /// The mission's keys folder (`<out>/keys`, written by
+    /// [`agent::write_mission_keys`] at start).
+    pub keys: PathBuf,
     procs: Vec<Option<AgentProcess>>,
     spawns: Vec<usize>,
     started: Instant,
@@ -441,11 +453,17 @@ impl Mission {
         let slot = Slot::acquire();
         let scenario = Scenario::load(config)?;
         let n = scenario.agents.len();
+        let out = temp_dir(name)?;
+        let keys = out.join("keys");
+        agent::write_mission_keys(&scenario, &keys)
+            .map_err(|e| HarnessError::Keys(e.to_string()))?;
         Ok(Mission {
             name: name.to_string(),
             config: config.to_path_buf(),
             ports: free_ports(n)?,
-            out: temp_dir(name)?,
+            out,
+            insecure: false,
+            keys,
             agent_timeout: 60.0,
             extra_args: Vec::new(),
             rust_log: "info,zenoh=warn".into(),
@@ -462,9 +480,20 @@ impl Mission {
         self.scenario.agents.len()
     }
 
-    /// `tcp/127.0.0.1:<port of agent i>`.
+    /// `tls/127.0.0.1:<port of agent i>` (`tcp/...` when insecure).
     pub fn endpoint(&self, i: usize) -> String {
-        format!("tcp/127.0.0.1:{}", self.ports[i])
+        let scheme = if self.insecure { "tcp" } else { "tls" };
+        format!("{scheme}/127.0.0.1:{}", self.ports[i])
+    }
+
+    /// Every agent's endpoint, by id.
+    pub fn endpoints(&self) -> Vec<String> {
+        (0..self.n()).map(|i| self.endpoint(i)).collect()
+    }
+
+    /// The key files of `who` in [`Mission::keys`].
+    pub fn key_files(&self, who: agent::Identity) -> agent::KeyFiles {
+        agent::KeyFiles::of(&self.keys, who)
     }
 
     /// Spawns agent `id` (connecting to every other agent's port; the
@@ -495,6 +524,11 @@ impl Mission {
             .arg(format!("{}", self.agent_timeout));
         for j in (0..self.n()).filter(|&j| j != id) {
             cmd.arg("--connect").arg(self.endpoint(j));
+        }
+        if self.insecure {
+            cmd.arg("--insecure");
+        } else {
+            cmd.arg("--keys").arg(&self.keys);
         }
         cmd.args(extra)
             .env("RUST_LOG", &self.rust_log)
@@ -592,10 +626,15 @@ impl Mission {
         Ok(r)
     }
 
-    /// An [`Observer`] connected to every agent's endpoint.
+    /// An [`Observer`] connected to every agent's endpoint (with the
+    /// read-only `observer` certificate unless the mission is insecure).
     pub fn observer(&self) -> Result<Observer> {
-        let eps: Vec<String> = (0..self.n()).map(|i| self.endpoint(i)).collect();
-        Observer::connect(&self.scenario, &eps)
+        let cred = if self.insecure {
+            Credentials::None
+        } else {
+            Credentials::Identity(self.key_files(agent::Identity::Observer))
+        };
+        Observer::connect(&self.scenario, &self.endpoints(), &cred)
     }
 
     /// Sends SIGTERM to agent `id` (a graceful stop).
