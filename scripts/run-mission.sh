@@ -6,7 +6,8 @@ set -uo pipefail
 usage() {
     cat <<'EOF'
 Usage: scripts/run-mission.sh [CONFIG] [--out DIR] [--netem SPEC] [--kill ID@SECONDS]...
-                              [--timeout S] [--no-build] [--no-pictures] [--quiet]
+                              [--timeout S] [--threads N] [--no-build] [--no-pictures]
+                              [--quiet]
                               [--agents-args ARG...]
 
 Runs a mission: one `cbba-agent` OS process per agent of CONFIG, talking over
@@ -28,6 +29,11 @@ and writes SVG pictures into DIR.
   --timeout S        agents give up after S seconds without agreement
                      [default: 300; ST-GCS planning can take minutes];
                      the runner stops everything S+30 s in.
+  --threads N        leg-solving threads per bundle build, for every agent
+                     (cbba-agent --threads; 1..=256). Default: each agent
+                     takes the host's cores shared among the scenario's
+                     agents, at least 1 (one each on a 2-core host running
+                     2 or more agents). Bundles and bids do not depend on it.
   --no-build         use the binaries in the target dir as they are (otherwise
                      `cargo test --workspace --release --no-run` first: the
                      very build `cargo test --workspace --release` makes, so
@@ -36,7 +42,8 @@ and writes SVG pictures into DIR.
   --quiet            no progress lines
   --agents-args ...  everything after this goes to every cbba-agent verbatim
                      (e.g. --split-after 12 --linger 3; not --timeout,
-                     --listen, --connect, --out, --netem: the runner sets them)
+                     --listen, --connect, --out, --netem, --threads: the
+                     runner sets them)
 
 Ports: the runner asks `cbba-report free-ports N` for N distinct free ports
 (below the ephemeral range, probed together, then released) and gives agent i
@@ -67,6 +74,7 @@ CONFIG=""
 OUT=""
 NETEM=""
 TIMEOUT=300
+THREADS=""
 BUILD=1
 PICTURES=1
 QUIET=0
@@ -84,6 +92,8 @@ while [ $# -gt 0 ]; do
         --kill=*) KILLS+=("${1#--kill=}"); shift ;;
         --timeout) [ $# -ge 2 ] || die "--timeout needs seconds"; TIMEOUT="$2"; shift 2 ;;
         --timeout=*) TIMEOUT="${1#--timeout=}"; shift ;;
+        --threads) [ $# -ge 2 ] || die "--threads needs a number"; THREADS="$2"; shift 2 ;;
+        --threads=*) THREADS="${1#--threads=}"; shift ;;
         --no-build) BUILD=0; shift ;;
         --no-pictures) PICTURES=0; shift ;;
         --quiet) QUIET=1; shift ;;
@@ -99,6 +109,9 @@ fi
 [ -f "$CONFIG" ] || die "$CONFIG: no such scenario file"
 [[ "$TIMEOUT" =~ ^[0-9]+([.][0-9]+)?$ ]] && awk -v t="$TIMEOUT" 'BEGIN{exit !(t>0)}' \
     || die "--timeout $TIMEOUT: not a positive number of seconds"
+
+[ -z "$THREADS" ] || { [[ "$THREADS" =~ ^[0-9]+$ ]] && [ "$THREADS" -ge 1 ] && [ "$THREADS" -le 256 ]; } \
+    || die "--threads $THREADS: not a thread count in 1..=256"
 
 for k in "${KILLS[@]+"${KILLS[@]}"}"; do
     [[ "$k" =~ ^[0-9]+@[0-9]+([.][0-9]+)?$ ]] || die "--kill $k: expected ID@SECONDS, e.g. 1@3.5"
@@ -164,6 +177,8 @@ elapsed() { awk -v a="$START" -v b="$(now)" 'BEGIN{printf "%.1f", b - a}'; }
 
 NETEM_ARGS=()
 [ -z "$NETEM" ] || NETEM_ARGS=(--netem "$NETEM")
+THREAD_ARGS=()
+[ -z "$THREADS" ] || THREAD_ARGS=(--threads "$THREADS")
 for ((i = 0; i < N; i++)); do
     CONNECT=()
     for ((j = 0; j < N; j++)); do
@@ -176,6 +191,7 @@ for ((i = 0; i < N; i++)); do
         "$AGENT" --config "$CONFIG" --id "$i" --out "$OUT" \
             --listen "tcp/127.0.0.1:${PORTS[$i]}" "${CONNECT[@]+"${CONNECT[@]}"}" \
             "${NETEM_ARGS[@]+"${NETEM_ARGS[@]}"}" --timeout "$TIMEOUT" \
+            "${THREAD_ARGS[@]+"${THREAD_ARGS[@]}"}" \
             "${AGENT_ARGS[@]+"${AGENT_ARGS[@]}"}" \
             >"$OUT/agent-$i.stdout" 2>"$OUT/agent-$i.stderr" &
         echo "$!" >"$OUT/.pid-$i"

@@ -37,11 +37,14 @@
 //! [`draw_all`] writes SVGs (plotters, no fonts needed): `top-view.svg`,
 //! `side-view-xz.svg`, `side-view-yz.svg`, `space-time-x.svg`,
 //! `space-time-y.svg`. [`read_runs`], [`sweep_csv`] and [`plot_sweep`] aggregate fault-sweep runs into a CSV
-//! and a convergence-time plot.
+//! and a convergence-time plot; [`read_scale_run`], [`render_scale`],
+//! [`scale_markdown`] and [`plot_scale`] do the same for the scaling bench
+//! (`scripts/scale-bench.sh`): figures per mission size and a plot of them.
 
 mod check;
 mod error;
 mod plot;
+mod scale;
 mod summary;
 mod sweep;
 mod table;
@@ -50,6 +53,11 @@ mod traj;
 pub use check::{check, Invariants};
 pub use error::{ReportError, Result};
 pub use plot::{agent_colour, clip_rect, clip_segment, convex_hull, draw_all};
+pub use scale::{
+    groups as scale_groups, markdown as scale_markdown, median, plot as plot_scale, read_scale_run,
+    render as render_scale, run_from_summary, to_csv as scale_csv, ScaleGroup, ScaleRun,
+    SCALE_CSV_HEADER,
+};
 pub use summary::{
     agent_file_path, read_agent_file, summarize, summarize_dir, verify_agent, AgentFile,
     AgentSummary, AgentVerification, Outcome, RunInfo, Summary, TaskSummary, Verification,

@@ -4,6 +4,7 @@
 //! cbba-report mission --config FILE --out DIR [--killed ID]... [--exit ID=CODE]...
 //!                     [--netem SPEC] [--wall-time S] [--no-pictures]
 //! cbba-report sweep --out DIR RUN_DIR...
+//! cbba-report scale --out DIR [--title T] [--svg FILE] RUN_DIR...
 //! cbba-report info --config FILE [--netem SPEC]
 //! cbba-report free-ports N
 //! ```
@@ -63,6 +64,26 @@ enum Command {
         /// Title of the plot.
         #[arg(long, default_value = "convergence time vs loss and delay")]
         title: String,
+        #[arg(required = true, value_name = "RUN_DIR")]
+        runs: Vec<PathBuf>,
+    },
+    /// Aggregate mission runs of the scaling bench (each RUN_DIR holds a
+    /// run's summary.json and optionally loadavg) into <out>/scale.csv,
+    /// <out>/scale.md (the README table: medians per mission) and
+    /// <out>/scale.svg; print every run and the medians. Exit 0 iff every
+    /// run is ok.
+    Scale {
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Title of the plot.
+        #[arg(
+            long,
+            default_value = "end-to-end missions, one OS process per agent (medians)"
+        )]
+        title: String,
+        /// Write the plot here instead of <out>/scale.svg.
+        #[arg(long, value_name = "FILE")]
+        svg: Option<PathBuf>,
         #[arg(required = true, value_name = "RUN_DIR")]
         runs: Vec<PathBuf>,
     },
@@ -177,6 +198,43 @@ fn run(cli: Cli) -> report::Result<ExitCode> {
             print!("{}", report::render_sweep(&rows));
             println!("sweep: {} {}", csv.display(), svg.display());
             Ok(ExitCode::SUCCESS)
+        }
+        Command::Scale {
+            out,
+            title,
+            svg,
+            runs,
+        } => {
+            let io = |path: &PathBuf| {
+                let path = path.clone();
+                move |source| ReportError::Io { path, source }
+            };
+            std::fs::create_dir_all(&out).map_err(io(&out))?;
+            let rows: Vec<report::ScaleRun> =
+                runs.iter().map(|d| report::read_scale_run(d)).collect();
+            let csv = out.join("scale.csv");
+            std::fs::write(&csv, report::scale_csv(&rows)).map_err(io(&csv))?;
+            let md = out.join("scale.md");
+            let table = report::scale_markdown(&rows);
+            std::fs::write(&md, &table).map_err(io(&md))?;
+            let svg = svg.unwrap_or_else(|| out.join("scale.svg"));
+            report::plot_scale(&rows, &svg, &title)?;
+            print!("{}", report::render_scale(&rows));
+            println!();
+            print!("{table}");
+            println!(
+                "scale: {} {} {}",
+                csv.display(),
+                md.display(),
+                svg.display()
+            );
+            let failed = rows.iter().filter(|r| !r.ok).count();
+            Ok(if failed == 0 {
+                ExitCode::SUCCESS
+            } else {
+                eprintln!("cbba-report: scale: {failed} of {} runs failed", rows.len());
+                ExitCode::from(1)
+            })
         }
         Command::Info { config, netem } => {
             let s = scenario::Scenario::load(&config)?;

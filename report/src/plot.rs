@@ -78,6 +78,24 @@ fn perr<E: std::fmt::Display>(path: &Path) -> impl Fn(E) -> ReportError + '_ {
     }
 }
 
+/// The legend box of every chart of the report, at `pos`.
+pub(crate) fn legend<'a, DB, CT>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    pos: SeriesLabelPosition,
+) -> std::result::Result<(), String>
+where
+    DB: DrawingBackend + 'a,
+    CT: CoordTranslate,
+{
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(pos)
+        .draw()
+        .map_err(|x| x.to_string())
+}
+
 const AXIS: [&str; 3] = ["x (m)", "y (m)", "z (m)"];
 
 /// Size in pixels with the aspect of the two ranges (clamped).
@@ -282,13 +300,7 @@ fn draw_projection(
             }
         }
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(&e)?;
+    legend(&mut chart, SeriesLabelPosition::UpperRight).map_err(perr(path))?;
     root.present().map_err(&e)?;
     Ok(())
 }
@@ -423,13 +435,7 @@ fn draw_space_time(
             }
         }
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(&e)?;
+    legend(&mut chart, SeriesLabelPosition::UpperRight).map_err(perr(path))?;
     root.present().map_err(&e)?;
     Ok(())
 }

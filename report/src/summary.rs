@@ -152,6 +152,20 @@ pub struct AgentSummary {
     pub netem_dropped: u64,
     pub gcs_solves: u64,
     pub cache_hits: u64,
+    /// Bundle builds finished and used (`Counters::builds`).
+    #[serde(default)]
+    pub builds: u64,
+    /// Bundle-building (task, position) candidates, and of those the ones
+    /// evaluated and the ones pruned by their optimistic bound
+    /// (`Counters::bid_*`): how much planning exact pruning saved.
+    #[serde(default)]
+    pub bid_candidates: u64,
+    /// Of `bid_candidates`: evaluated.
+    #[serde(default)]
+    pub bid_solved: u64,
+    /// Of `bid_candidates`: pruned unevaluated.
+    #[serde(default)]
+    pub bid_pruned: u64,
     pub converged_after_s: Option<f64>,
     /// When it knew every agent agreed (`AgentResult::agreed_after_s`).
     pub agreed_after_s: Option<f64>,
@@ -244,6 +258,15 @@ pub struct Summary {
     pub netem_dropped: u64,
     pub gcs_solves: u64,
     pub cache_hits: u64,
+    /// Sums of the agents' bundle-building counters (see [`AgentSummary`]).
+    #[serde(default)]
+    pub builds: u64,
+    #[serde(default)]
+    pub bid_candidates: u64,
+    #[serde(default)]
+    pub bid_solved: u64,
+    #[serde(default)]
+    pub bid_pruned: u64,
     pub wall_time_s: f64,
     /// The run counts: see the module docs.
     pub ok: bool,
@@ -423,6 +446,10 @@ pub fn summarize(
             netem_dropped: c.netem_dropped,
             gcs_solves: c.gcs_solves,
             cache_hits: c.cache_hits,
+            builds: c.builds,
+            bid_candidates: c.bid_candidates,
+            bid_solved: c.bid_solved,
+            bid_pruned: c.bid_pruned,
             converged_after_s: result.map(|r| r.converged_after_s),
             agreed_after_s: result.and_then(|r| r.agreed_after_s).filter(|_| !killed),
             first_bundle_s: result.and_then(|r| r.first_bundle_s),
@@ -510,6 +537,10 @@ pub fn summarize(
         netem_dropped: sum(|a| a.netem_dropped),
         gcs_solves: sum(|a| a.gcs_solves),
         cache_hits: sum(|a| a.cache_hits),
+        builds: sum(|a| a.builds),
+        bid_candidates: sum(|a| a.bid_candidates),
+        bid_solved: sum(|a| a.bid_solved),
+        bid_pruned: sum(|a| a.bid_pruned),
         agents,
         tasks,
         killed: info.killed.iter().copied().collect(),

@@ -111,7 +111,7 @@ pub fn read_run(dir: &Path) -> Result<SweepRow> {
     Ok(row)
 }
 
-fn csv_field(s: &str) -> String {
+pub(crate) fn csv_field(s: &str) -> String {
     if s.contains([',', '"', '\n']) {
         format!("\"{}\"", s.replace('"', "\"\"").replace('\n', " "))
     } else {
@@ -286,13 +286,7 @@ pub fn plot(rows: &[SweepRow], path: &Path, title: &str) -> Result<()> {
             .label("did not converge")
             .legend(|(x, y)| Cross::new((x + 10, y), 5, RED.stroke_width(2)));
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::UpperLeft)
-        .draw()
-        .map_err(|x| e(x.to_string()))?;
+    crate::plot::legend(&mut chart, SeriesLabelPosition::UpperLeft).map_err(e)?;
     root.present().map_err(|x| e(x.to_string()))?;
     Ok(())
 }

@@ -12,12 +12,80 @@ fn pad(s: &str, w: usize) -> String {
     }
 }
 
-fn yes(b: bool) -> &'static str {
+pub(crate) fn yes(b: bool) -> &'static str {
     if b {
         "yes"
     } else {
         "NO"
     }
+}
+
+/// ` (P % pruned)`, or nothing without candidates.
+fn percent(part: u64, whole: u64) -> String {
+    if whole == 0 {
+        String::new()
+    } else {
+        format!(" ({:.0} % pruned)", 100.0 * part as f64 / whole as f64)
+    }
+}
+
+/// Left-aligned columns two spaces apart, trailing blanks trimmed.
+pub(crate) fn columns(head: &[&str], rows: &[Vec<String>]) -> String {
+    let w: Vec<usize> = (0..head.len())
+        .map(|k| {
+            rows.iter()
+                .map(|r| r[k].chars().count())
+                .chain([head[k].chars().count()])
+                .max()
+                .unwrap_or(0)
+        })
+        .collect();
+    let mut o = String::new();
+    let heads: Vec<String> = head.iter().map(|h| h.to_string()).collect();
+    for r in std::iter::once(&heads).chain(rows) {
+        let cells: Vec<String> = r.iter().zip(&w).map(|(c, &w)| pad(c, w)).collect();
+        let _ = writeln!(o, "{}", cells.join("  ").trim_end());
+    }
+    o
+}
+
+/// Per-agent planning figures: when its first bids were out, and what
+/// bundle building cost it (candidates, how many solved or pruned, leg
+/// solves and cache hits of the committed state's scorer).
+fn planning(o: &mut String, s: &Summary) {
+    let opt = |v: Option<f64>| v.map_or("-".into(), |x| format!("{x:.2}"));
+    let rows: Vec<Vec<String>> = s
+        .agents
+        .iter()
+        .map(|a| {
+            vec![
+                format!("{} {}", a.id, a.name),
+                opt(a.first_bundle_s),
+                opt(a.agreed_after_s),
+                a.builds.to_string(),
+                a.bid_candidates.to_string(),
+                a.bid_solved.to_string(),
+                a.bid_pruned.to_string(),
+                a.gcs_solves.to_string(),
+                a.cache_hits.to_string(),
+                a.messages_sent.to_string(),
+            ]
+        })
+        .collect();
+    let head = [
+        "agent",
+        "first bids s",
+        "agreed s",
+        "builds",
+        "candidates",
+        "solved",
+        "pruned",
+        "leg solves",
+        "cache hits",
+        "sent",
+    ];
+    o.push_str(&columns(&head, &rows));
+    let _ = writeln!(o);
 }
 
 /// Renders the summary as plain text (agents, tasks, totals, verdict).
@@ -114,6 +182,8 @@ pub fn render(s: &Summary) -> String {
     }
     let _ = writeln!(o);
 
+    planning(&mut o, s);
+
     // Tasks.
     let tw = s
         .tasks
@@ -178,6 +248,15 @@ pub fn render(s: &Summary) -> String {
         s.netem_dropped,
         s.gcs_solves,
         s.cache_hits
+    );
+    let _ = writeln!(
+        o,
+        "bundle building: {} builds, candidates {}, solved {}, pruned {}{}",
+        s.builds,
+        s.bid_candidates,
+        s.bid_solved,
+        s.bid_pruned,
+        percent(s.bid_pruned, s.bid_candidates)
     );
     let v = &s.verification;
     let _ = writeln!(

@@ -825,3 +825,150 @@ fn cli_errors_are_one_line_exit_2_and_failures_exit_1() {
     assert!(ports[0] != ports[1] && ports[1] != ports[2] && ports[0] != ports[2]);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn bundle_building_counters_per_agent_and_in_total() {
+    let s = scenario();
+    let mut rs = good(&s);
+    for (r, (c, solved)) in rs.iter_mut().zip([(40, 7), (25, 25), (0, 0)]) {
+        r.counters.builds = 2;
+        r.counters.bid_candidates = c;
+        r.counters.bid_solved = solved;
+        r.counters.bid_pruned = c - solved;
+    }
+    let sum = summarize(&s, &loaded(rs), &RunInfo::default());
+    assert_eq!(
+        (sum.agents[0].bid_candidates, sum.agents[0].bid_solved),
+        (40, 7)
+    );
+    assert_eq!(sum.agents[0].bid_pruned, 33);
+    assert_eq!(
+        (
+            sum.builds,
+            sum.bid_candidates,
+            sum.bid_solved,
+            sum.bid_pruned
+        ),
+        (6, 65, 32, 33)
+    );
+    let table = report::render_table(&sum);
+    assert!(
+        table.contains(
+            "bundle building: 6 builds, candidates 65, solved 32, pruned 33 (51 % pruned)"
+        ),
+        "{table}"
+    );
+    let row = table
+        .lines()
+        .find(|l| l.starts_with("0 a0") && l.contains("0.50"))
+        .unwrap_or_else(|| panic!("no planning row for a0 in {table}"));
+    let cells: Vec<&str> = row.split_whitespace().collect();
+    // agent (2 words), first bids, agreed, builds, candidates, solved, pruned, leg solves, cache hits, sent
+    assert_eq!(
+        cells[2..],
+        ["0.50", "2.00", "2", "40", "7", "33", "3", "4", "10"],
+        "{row}"
+    );
+    // Summaries written before the counters existed still read.
+    let mut v = serde_json::to_value(&sum).unwrap();
+    v.as_object_mut().unwrap().remove("bid_pruned");
+    v["agents"][0].as_object_mut().unwrap().remove("bid_solved");
+    let old: Summary = serde_json::from_value(v).unwrap();
+    assert_eq!((old.bid_pruned, old.agents[0].bid_solved), (0, 0));
+}
+
+#[test]
+fn scale_runs_medians_tables_and_plot() {
+    let s = scenario();
+    let root = tmp("scale");
+    // Three ok runs of one mission with different walls and first bids,
+    // one run whose report never ran.
+    let mut dirs = Vec::new();
+    for (k, (wall, load)) in [(9.0, "3.50"), (5.0, "1.00"), (7.0, "2.00")]
+        .into_iter()
+        .enumerate()
+    {
+        let mut rs = good(&s);
+        for r in rs.iter_mut() {
+            r.first_bundle_s = Some(r.id as f64 + k as f64);
+            r.counters.bid_candidates = 10;
+            r.counters.bid_solved = 4;
+            r.counters.bid_pruned = 6;
+        }
+        let info = RunInfo {
+            wall_time_s: Some(wall),
+            ..RunInfo::default()
+        };
+        let d = root.join("fixture").join(format!("run-{}", k + 1));
+        std::fs::create_dir_all(&d).unwrap();
+        report::write_summary(&d, &summarize(&s, &loaded(rs), &info)).unwrap();
+        std::fs::write(d.join("loadavg"), format!("{load} 0.5 0.5 1/200 4242\n")).unwrap();
+        dirs.push(d);
+    }
+    let broken = root.join("other").join("run-1");
+    std::fs::create_dir_all(&broken).unwrap();
+    dirs.push(broken.clone());
+
+    let runs: Vec<report::ScaleRun> = dirs.iter().map(|d| report::read_scale_run(d)).collect();
+    assert!(runs[..3].iter().all(|r| r.ok && r.all_done && r.verified));
+    assert_eq!(
+        (runs[0].agents, runs[0].tasks, runs[0].completed),
+        (3, 3, 3)
+    );
+    assert_eq!(runs[0].load1, Some(3.5));
+    // First bids 0, 1, 2 s in run 1: median 1, max 2.
+    assert_eq!(
+        (runs[0].first_bundle_median_s, runs[0].first_bundle_max_s),
+        (Some(1.0), Some(2.0))
+    );
+    assert_eq!((runs[0].bid_pruned, runs[0].bid_candidates), (18, 30));
+    assert!(!runs[3].ok && runs[3].reason.contains("no summary.json"));
+    assert_eq!(runs[3].mission, "other");
+
+    let groups = report::scale_groups(&runs);
+    assert_eq!(groups.len(), 2);
+    let g = &groups[0];
+    assert_eq!((g.runs, g.ok_runs), (3, 3));
+    assert_eq!(g.wall_time_s, Some(7.0), "median of 9, 5, 7");
+    assert_eq!(g.wall_range_s, Some((5.0, 9.0)));
+    assert_eq!(g.load1, Some(2.0));
+    assert_eq!(g.first_bundle_max_s, Some(3.0), "median of 2, 3, 4");
+    assert_eq!((groups[1].runs, groups[1].ok_runs), (1, 0));
+    assert_eq!(report::median(vec![4.0, 1.0, 3.0, 2.0]), Some(2.5));
+    assert_eq!(report::median(vec![]), None);
+
+    let text = report::render_scale(&runs);
+    assert!(text.contains("medians per mission:"), "{text}");
+    assert!(text.contains("FAILED: no summary.json"), "{text}");
+    let md = report::scale_markdown(&runs);
+    assert!(
+        md.lines()
+            .any(|l| l.starts_with("| fixture | 3 × 3 | 7.00 (5.0–9.0) |")
+                && l.contains("| 3/3 | 2.0 |")),
+        "{md}"
+    );
+    let csv = report::scale_csv(&runs);
+    assert_eq!(csv.lines().next(), Some(report::SCALE_CSV_HEADER));
+    assert_eq!(csv.lines().count(), 5);
+
+    // The CLI writes the files and fails because one run failed.
+    let out = root.join("bench");
+    let mut args = vec!["scale", "--out", out.to_str().unwrap()];
+    args.extend(dirs.iter().map(|d| d.to_str().unwrap()));
+    let (code, stdout, err) = cli(&args);
+    assert_eq!(code, 1, "{stdout}{err}");
+    assert!(err.contains("1 of 4 runs failed"), "{err}");
+    let svg = std::fs::read_to_string(out.join("scale.svg")).unwrap();
+    // (the run without a summary has no size to be drawn at)
+    assert!(
+        svg.starts_with("<svg") && svg.contains("fixture (3×3)") && svg.contains("leg solves"),
+        "{svg}"
+    );
+    assert_eq!(std::fs::read_to_string(out.join("scale.md")).unwrap(), md);
+    // Only the good runs: exit 0.
+    let mut args = vec!["scale", "--out", out.to_str().unwrap()];
+    args.extend(dirs[..3].iter().map(|d| d.to_str().unwrap()));
+    let (code, stdout, err) = cli(&args);
+    assert_eq!(code, 0, "{stdout}{err}");
+    let _ = std::fs::remove_dir_all(&root);
+}

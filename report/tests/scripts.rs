@@ -60,3 +60,36 @@ fn fault_sweep_help_and_bad_arguments() {
     assert_eq!(code, 2);
     assert!(err.contains("x is not a seed"), "{err}");
 }
+
+#[test]
+fn scale_bench_help_and_bad_arguments() {
+    let (code, out, _) = script("scale-bench.sh", &["--help"]);
+    assert_eq!(code, 0);
+    for word in [
+        "--repeats N",
+        "--gen AxT",
+        "scale.md",
+        "scale.svg",
+        "loadavg",
+    ] {
+        assert!(out.contains(word), "help lacks {word}");
+    }
+    let (code, _, err) = script("scale-bench.sh", &["--gen", "5by15"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--gen 5by15: expected AxT"), "{err}");
+    let (code, _, err) = script("scale-bench.sh", &["--repeats", "0"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--repeats 0"), "{err}");
+    let (code, _, err) = script("scale-bench.sh", &["/nonexistent/x.toml"]);
+    assert_eq!(code, 2);
+    assert_eq!(
+        err.trim(),
+        "scale-bench.sh: /nonexistent/x.toml: no such scenario file"
+    );
+    let (code, _, err) = script("run-mission.sh", &["--threads", "0"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--threads 0: not a thread count"), "{err}");
+    let (code, out, _) = script("run-mission.sh", &["--help"]);
+    assert_eq!(code, 0);
+    assert!(out.contains("--threads N"), "{out}");
+}
