@@ -21,8 +21,13 @@
 //! [`Action::Abandon`] (the worker stops at its next leg) and, once it is
 //! back, a new build from the current state. Otherwise the built state is
 //! adopted and what arrived meanwhile is replayed on it, exactly as if the
-//! messages had come right after the build; so bids are never published
-//! from a state older than the last message heard.
+//! messages had come right after the build; so published bids always have
+//! every message heard applied (consensus), and a bundle is chosen on a
+//! state older than the last message only in one case: after
+//! `max_abandoned_in_a_row` abandoned builds the next one is adopted even
+//! if stale (with the replay, which releases what it lost), since an agent
+//! whose builds outlast the gaps between its peers' changes would
+//! otherwise never bid.
 //!
 //! **Converged**: not bidding, (y, z, bundle) unchanged for `quiet`, and
 //! the latest message of every live, reachable, unfinished neighbour
@@ -72,7 +77,17 @@ pub struct NodeConfig {
     pub linger: Duration,
     /// Bounds on counters and bids beyond the codec's checks (issue 13).
     pub limits: InputLimits,
+    /// Stale builds abandoned in a row after which the next stale one is
+    /// adopted (with what came meanwhile replayed on it) instead: without
+    /// this bound an agent whose builds outlast the gaps between its peers'
+    /// changes never finishes one (city-20x60 on 2 cores: 23 abandoned in a
+    /// row, first bids after 110 s). Default [`MAX_ABANDONED_IN_A_ROW`].
+    pub max_abandoned_in_a_row: u32,
 }
+
+/// Default of [`NodeConfig::max_abandoned_in_a_row`]: every other build at
+/// least is adopted.
+pub const MAX_ABANDONED_IN_A_ROW: u32 = 1;
 
 impl NodeConfig {
     /// The node's settings for agent `me` of `scenario`.
@@ -93,6 +108,7 @@ impl NodeConfig {
             split_after,
             linger,
             limits: InputLimits::from_scenario(scenario),
+            max_abandoned_in_a_row: MAX_ABANDONED_IN_A_ROW,
         }
     }
 
@@ -172,6 +188,9 @@ struct InFlight {
     since: Vec<Input>,
     /// One of them changed (y, z, bundle): the result is of no use.
     stale: bool,
+    /// Started after `max_abandoned_in_a_row` abandoned builds: adopted
+    /// even when an input changes the state meanwhile (never made stale).
+    adopt_anyway: bool,
 }
 
 /// Counters the node keeps (the driver adds transport and netem ones).
@@ -191,6 +210,9 @@ pub struct NodeCounters {
     pub builds: u64,
     /// Builds abandoned as stale.
     pub abandoned: u64,
+    /// Builds adopted although the state changed during them (after
+    /// `max_abandoned_in_a_row` abandoned ones), the inputs replayed.
+    pub adopted_stale: u64,
 }
 
 /// One agent's decisions; see the module docs.
@@ -223,6 +245,8 @@ pub struct Node {
     done_at: Option<Instant>,
     first_bundle_at: Option<Instant>,
     build: Option<InFlight>,
+    /// Builds abandoned since the last adopted one.
+    abandoned_in_a_row: u32,
     /// A build is due once none is in flight.
     rebuild_wanted: bool,
     next_gen: u64,
@@ -254,6 +278,7 @@ impl Node {
             done_at: None,
             first_bundle_at: None,
             build: None,
+            abandoned_in_a_row: 0,
             rebuild_wanted: true,
             next_gen: 0,
             told: (false, false, true),
@@ -514,6 +539,10 @@ impl Node {
                 for input in &b.since {
                     changed |= apply_to(&mut built, input);
                 }
+                self.abandoned_in_a_row = 0;
+                if b.adopt_anyway && changed {
+                    self.counters.adopted_stale += 1;
+                }
                 // Heartbeats went out during the build: count on from there.
                 built.set_counter_floor(self.cbba.counter());
                 self.cbba = *built;
@@ -532,6 +561,7 @@ impl Node {
             }
             _ => {
                 self.counters.abandoned += 1;
+                self.abandoned_in_a_row += 1;
                 self.rebuild_wanted = true;
             }
         }
@@ -548,7 +578,7 @@ impl Node {
         let changed = apply_to(&mut self.cbba, &input);
         if let Some(b) = &mut self.build {
             b.since.push(input);
-            if changed && !b.stale {
+            if changed && !b.stale && !b.adopt_anyway {
                 b.stale = true;
                 debug!(gen = b.gen, "build made stale by a newer input: abandoning");
                 out.push(Action::Abandon { gen: b.gen });
@@ -568,6 +598,7 @@ impl Node {
                 gen: self.next_gen,
                 since: Vec::new(),
                 stale: false,
+                adopt_anyway: self.abandoned_in_a_row >= self.cfg.max_abandoned_in_a_row,
             });
             out.push(Action::Build {
                 gen: self.next_gen,

@@ -302,6 +302,58 @@ fn a_message_that_changes_the_state_abandons_the_build_in_flight() {
 }
 
 #[test]
+fn after_one_abandoned_build_the_next_is_adopted_even_if_stale_and_the_news_replayed() {
+    let t0 = Instant::now();
+    let s = scenario();
+    let (mut a, mut b, mut c) = (
+        Peer::new(&s, 0, t0),
+        Peer::new(&s, 1, t0),
+        Peer::new(&s, 2, t0),
+    );
+    assert_eq!(a.node.cfg.max_abandoned_in_a_row, MAX_ABANDONED_IN_A_ROW);
+    assert_eq!(MAX_ABANDONED_IN_A_ROW, 1);
+    for p in [&mut a, &mut b, &mut c] {
+        p.start(t0);
+    }
+    b.finish_build(t0 + ms(10));
+    c.finish_build(t0 + ms(10));
+    let gen1 = a.build.as_ref().map(|b| b.0).expect("building");
+    a.hear(b.last(), t0 + ms(20));
+    assert_eq!(a.abandons, vec![gen1], "the first stale build is abandoned");
+    a.finish_build(t0 + ms(30)); // comes back empty
+    let gen2 = a.build.as_ref().map(|b| b.0).expect("a new build");
+    // c claims near-c, which a's build (from a state without c's bids)
+    // will take too: the state changes, yet this build is not abandoned.
+    a.hear(c.last(), t0 + ms(40));
+    assert_eq!(a.abandons, vec![gen1], "no second abandon in a row");
+    a.finish_build(t0 + ms(50));
+    let nc = a.node.counters();
+    assert_eq!((nc.builds, nc.abandoned, nc.adopted_stale), (1, 1, 1));
+    let near_c = s.task_index("near-c").unwrap();
+    assert_eq!(
+        a.node.cbba().z()[near_c],
+        Some(2),
+        "c's better bid replayed on the built state"
+    );
+    assert_eq!(a.bundle_names(&s), ["near-a"], "near-c released");
+    assert_eq!(
+        a.last().cbba.z[near_c],
+        Some(2),
+        "what a publishes has c's claim applied"
+    );
+    let (gen3, snapshot, _) = a
+        .build
+        .as_ref()
+        .expect("the replay changed the state: rebuild");
+    assert!(*gen3 > gen2);
+    assert_eq!(snapshot.z(), a.node.cbba().z());
+    let gen3 = *gen3;
+    a.hear(c.last(), t0 + ms(60)); // nothing new: no abandon
+    assert_eq!(a.abandons, vec![gen1]);
+    assert_eq!(a.build.as_ref().map(|b| b.0), Some(gen3));
+}
+
+#[test]
 fn a_message_that_changes_nothing_is_replayed_on_the_built_state() {
     let t0 = Instant::now();
     let s = scenario();

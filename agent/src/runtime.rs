@@ -189,6 +189,7 @@ pub async fn run(cfg: AgentConfig, shutdown: impl Future<Output = ()>) -> Result
         cache_hits: commit.as_ref().map_or(0, |c| c.stats.cache_hits),
         builds: nc.builds,
         builds_abandoned: nc.abandoned,
+        builds_adopted_stale: nc.adopted_stale,
         bid_candidates: commit.as_ref().map_or(0, |c| c.bundle_stats.candidates),
         bid_solved: commit.as_ref().map_or(0, |c| c.bundle_stats.solved),
         bid_pruned: commit.as_ref().map_or(0, |c| c.bundle_stats.pruned),

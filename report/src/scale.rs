@@ -191,8 +191,23 @@ pub struct ScaleGroup {
     pub reasons: Vec<String>,
 }
 
-/// Groups runs by mission (first appearance order) with medians.
+/// Groups runs by mission with medians, smallest problem (agents × tasks)
+/// first, then by name; missions of unknown size (no summary) last.
 pub fn groups(runs: &[ScaleRun]) -> Vec<ScaleGroup> {
+    let mut gs = groups_in_order(runs);
+    let key = |g: &ScaleGroup| {
+        (
+            g.agents * g.tasks == 0,
+            g.agents * g.tasks,
+            g.mission.clone(),
+        )
+    };
+    gs.sort_by_key(key);
+    gs
+}
+
+/// [`groups`] in order of first appearance.
+fn groups_in_order(runs: &[ScaleRun]) -> Vec<ScaleGroup> {
     let mut order: Vec<String> = Vec::new();
     let mut by: BTreeMap<String, Vec<&ScaleRun>> = BTreeMap::new();
     for r in runs {
@@ -440,10 +455,11 @@ pub fn to_csv(runs: &[ScaleRun]) -> String {
     o
 }
 
-/// Two panels against problem size (agents × tasks, log scale): left the
-/// times (wall, agreement, slowest first bids; medians per mission, every
-/// run as a dot, failed runs as red crosses), right the counts (leg
-/// solves, messages sent; log scale). Missions are labelled by name.
+/// Two panels against problem size (agents × tasks), all axes log scale:
+/// left the times (wall, agreement, slowest first bids; medians per
+/// mission, every run as a dot, failed runs as red crosses), right the
+/// counts (leg solves, pruned candidates, messages sent; medians).
+/// Missions are labelled by name.
 pub fn plot(runs: &[ScaleRun], path: &Path, title: &str) -> Result<()> {
     let e = |m: String| ReportError::Plot {
         path: path.to_path_buf(),
@@ -465,7 +481,16 @@ pub fn plot(runs: &[ScaleRun], path: &Path, title: &str) -> Result<()> {
         .flat_map(|r| [r.wall_time_s, r.agreement_time_s, r.first_bundle_max_s])
         .flatten()
         .fold(1.0, f64::max)
-        * 1.2;
+        * 2.0;
+    // Log scale: a 2 s mission and a 200 s one on one chart.
+    let t_lo = runs
+        .iter()
+        .flat_map(|r| [r.wall_time_s, r.agreement_time_s, r.first_bundle_max_s])
+        .flatten()
+        .filter(|&t| t > 0.0)
+        .fold(t_hi, f64::min)
+        .min(1.0)
+        / 2.0;
     let c_hi = runs
         .iter()
         .flat_map(|r| [r.gcs_solves, r.messages_sent])
@@ -484,7 +509,7 @@ pub fn plot(runs: &[ScaleRun], path: &Path, title: &str) -> Result<()> {
         .margin(15)
         .x_label_area_size(40)
         .y_label_area_size(55)
-        .build_cartesian_2d((x_lo..x_hi).log_scale(), 0.0..t_hi)
+        .build_cartesian_2d((x_lo..x_hi).log_scale(), (t_lo..t_hi).log_scale())
         .map_err(|x| e(x.to_string()))?;
     chart
         .configure_mesh()
@@ -517,7 +542,7 @@ pub fn plot(runs: &[ScaleRun], path: &Path, title: &str) -> Result<()> {
     for (label, pick, pick_run, colour) in series {
         let line: Vec<(f64, f64)> = gs
             .iter()
-            .filter_map(|g| pick(g).map(|v| (size(g.agents, g.tasks), v)))
+            .filter_map(|g| pick(g).map(|v| (size(g.agents, g.tasks), v.max(t_lo))))
             .collect();
         chart
             .draw_series(LineSeries::new(line, colour.stroke_width(2)))
@@ -529,7 +554,7 @@ pub fn plot(runs: &[ScaleRun], path: &Path, title: &str) -> Result<()> {
         let dots: Vec<(f64, f64)> = runs
             .iter()
             .filter(|r| r.agents > 0)
-            .filter_map(|r| pick_run(r).map(|v| (size(r.agents, r.tasks), v)))
+            .filter_map(|r| pick_run(r).map(|v| (size(r.agents, r.tasks), v.max(t_lo))))
             .collect();
         chart
             .draw_series(
@@ -541,12 +566,7 @@ pub fn plot(runs: &[ScaleRun], path: &Path, title: &str) -> Result<()> {
     let failed: Vec<(f64, f64)> = runs
         .iter()
         .filter(|r| !r.ok && r.agents > 0)
-        .map(|r| {
-            (
-                size(r.agents, r.tasks),
-                r.wall_time_s.unwrap_or(t_hi * 0.95),
-            )
-        })
+        .map(|r| (size(r.agents, r.tasks), r.wall_time_s.unwrap_or(t_hi * 0.9)))
         .collect();
     if !failed.is_empty() {
         chart
@@ -564,7 +584,7 @@ pub fn plot(runs: &[ScaleRun], path: &Path, title: &str) -> Result<()> {
             g.wall_time_s.map(|w| {
                 Text::new(
                     format!("{} ({}×{})", g.mission, g.agents, g.tasks),
-                    (size(g.agents, g.tasks), w + t_hi * 0.03),
+                    (size(g.agents, g.tasks), w * 1.15),
                     ("sans-serif", 12),
                 )
             })

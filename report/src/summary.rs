@@ -155,6 +155,12 @@ pub struct AgentSummary {
     /// Bundle builds finished and used (`Counters::builds`).
     #[serde(default)]
     pub builds: u64,
+    /// Builds abandoned as stale, and builds adopted although stale
+    /// (`Counters::builds_abandoned`, `builds_adopted_stale`).
+    #[serde(default)]
+    pub builds_abandoned: u64,
+    #[serde(default)]
+    pub builds_adopted_stale: u64,
     /// Bundle-building (task, position) candidates, and of those the ones
     /// evaluated and the ones pruned by their optimistic bound
     /// (`Counters::bid_*`): how much planning exact pruning saved.
@@ -447,6 +453,8 @@ pub fn summarize(
             gcs_solves: c.gcs_solves,
             cache_hits: c.cache_hits,
             builds: c.builds,
+            builds_abandoned: c.builds_abandoned,
+            builds_adopted_stale: c.builds_adopted_stale,
             bid_candidates: c.bid_candidates,
             bid_solved: c.bid_solved,
             bid_pruned: c.bid_pruned,

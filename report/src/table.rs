@@ -62,7 +62,10 @@ fn planning(o: &mut String, s: &Summary) {
                 format!("{} {}", a.id, a.name),
                 opt(a.first_bundle_s),
                 opt(a.agreed_after_s),
-                a.builds.to_string(),
+                format!(
+                    "{} ({} stale) / {}",
+                    a.builds, a.builds_adopted_stale, a.builds_abandoned
+                ),
                 a.bid_candidates.to_string(),
                 a.bid_solved.to_string(),
                 a.bid_pruned.to_string(),
@@ -76,7 +79,7 @@ fn planning(o: &mut String, s: &Summary) {
         "agent",
         "first bids s",
         "agreed s",
-        "builds",
+        "builds used (stale) / abandoned",
         "candidates",
         "solved",
         "pruned",

@@ -832,6 +832,8 @@ fn bundle_building_counters_per_agent_and_in_total() {
     let mut rs = good(&s);
     for (r, (c, solved)) in rs.iter_mut().zip([(40, 7), (25, 25), (0, 0)]) {
         r.counters.builds = 2;
+        r.counters.builds_adopted_stale = 1;
+        r.counters.builds_abandoned = 3;
         r.counters.bid_candidates = c;
         r.counters.bid_solved = solved;
         r.counters.bid_pruned = c - solved;
@@ -863,10 +865,11 @@ fn bundle_building_counters_per_agent_and_in_total() {
         .find(|l| l.starts_with("0 a0") && l.contains("0.50"))
         .unwrap_or_else(|| panic!("no planning row for a0 in {table}"));
     let cells: Vec<&str> = row.split_whitespace().collect();
-    // agent (2 words), first bids, agreed, builds, candidates, solved, pruned, leg solves, cache hits, sent
+    // agent (2 words), first bids, agreed, builds used (stale) / abandoned,
+    // candidates, solved, pruned, leg solves, cache hits, sent
     assert_eq!(
         cells[2..],
-        ["0.50", "2.00", "2", "40", "7", "33", "3", "4", "10"],
+        ["0.50", "2.00", "2", "(1", "stale)", "/", "3", "40", "7", "33", "3", "4", "10"],
         "{row}"
     );
     // Summaries written before the counters existed still read.

@@ -91,6 +91,11 @@ pub struct Counters {
     /// Bundle builds abandoned because a newer message made them stale.
     #[serde(default)]
     pub builds_abandoned: u64,
+    /// Of `builds`: adopted although a newer message changed the state
+    /// during them (after too many abandoned in a row), the messages
+    /// replayed on the built state.
+    #[serde(default)]
+    pub builds_adopted_stale: u64,
     /// (task, insertion position) candidates considered by bundle building,
     /// over every build of the committed state's agent.
     #[serde(default)]
