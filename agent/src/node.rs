@@ -85,9 +85,11 @@ pub struct NodeConfig {
     pub max_abandoned_in_a_row: u32,
 }
 
-/// Default of [`NodeConfig::max_abandoned_in_a_row`]: every other build at
-/// least is adopted.
-pub const MAX_ABANDONED_IN_A_ROW: u32 = 1;
+/// Default of [`NodeConfig::max_abandoned_in_a_row`]. At 1 (every other
+/// build adopted) a generated 5 x 15 city took 16-23 s instead of 8 s: a
+/// bundle chosen on old news makes churn. Agents of small teams abandon at
+/// most 4 builds in all, so 4 leaves them as they were.
+pub const MAX_ABANDONED_IN_A_ROW: u32 = 4;
 
 impl NodeConfig {
     /// The node's settings for agent `me` of `scenario`.

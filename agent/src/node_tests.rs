@@ -302,7 +302,7 @@ fn a_message_that_changes_the_state_abandons_the_build_in_flight() {
 }
 
 #[test]
-fn after_one_abandoned_build_the_next_is_adopted_even_if_stale_and_the_news_replayed() {
+fn after_the_bound_on_abandoned_builds_the_next_is_adopted_even_if_stale_and_the_news_replayed() {
     let t0 = Instant::now();
     let s = scenario();
     let (mut a, mut b, mut c) = (
@@ -311,7 +311,10 @@ fn after_one_abandoned_build_the_next_is_adopted_even_if_stale_and_the_news_repl
         Peer::new(&s, 2, t0),
     );
     assert_eq!(a.node.cfg.max_abandoned_in_a_row, MAX_ABANDONED_IN_A_ROW);
-    assert_eq!(MAX_ABANDONED_IN_A_ROW, 1);
+    // One abandoned build in a row is enough here (the default allows more).
+    let mut cfg = NodeConfig::from_scenario(&s, 0, SPLIT, LINGER);
+    cfg.max_abandoned_in_a_row = 1;
+    a.node = Node::new(cfg, a.node.cbba().clone(), t0, UNIX0);
     for p in [&mut a, &mut b, &mut c] {
         p.start(t0);
     }
