@@ -122,6 +122,8 @@ mod tests {
         StateMessage {
             version: WIRE_VERSION,
             mission_hash: 7,
+            mission: "guard".into(),
+            incarnation: Default::default(),
             gossip: vec![
                 Gossip {
                     counter: NOW - 5,

@@ -50,7 +50,10 @@ pub use config::{AgentConfig, Args};
 pub use error::{AgentError, Result};
 pub use guard::{max_bid, InputLimits, DEFAULT_CLOCK_SLACK_MS};
 pub use inbox::{Inbox, InboxStats};
-pub use node::{Action, Event, Node, NodeConfig, NodeCounters};
+pub use node::{Action, Duplicate, Event, Mismatch, Node, NodeConfig, NodeCounters};
 pub use runtime::run;
 pub use transport::{publish_limit, zenoh_config, Inbound, Transport};
-pub use wire::{Gossip, Keys, Reject, StateMessage, MAX_MESSAGE_BYTES, WIRE_VERSION};
+pub use wire::{
+    short_mission_name, Gossip, Incarnation, Keys, Reject, StateMessage, MAX_MESSAGE_BYTES,
+    MAX_MISSION_NAME, WIRE_VERSION,
+};

@@ -44,7 +44,7 @@
 //! Silence decides, not slowness: a planning agent still publishes.
 
 use crate::guard::InputLimits;
-use crate::wire::{Gossip, Reject, StateMessage, WIRE_VERSION};
+use crate::wire::{short_mission_name, Gossip, Incarnation, Reject, StateMessage, WIRE_VERSION};
 use cbba::{CbbaAgent, CbbaMessage};
 use cbba_results::AgentStatus;
 use std::collections::BTreeSet;
@@ -72,6 +72,18 @@ pub struct NodeConfig {
     pub linger: Duration,
     /// Bounds on counters and bids beyond the codec's checks (issue 13).
     pub limits: InputLimits,
+    /// `[mission] name` (for the messages and the errors).
+    pub mission: String,
+    /// This process's incarnation (the driver draws it; default zero).
+    pub incarnation: Incarnation,
+    /// Silence of the incarnation a peer's messages come from after which
+    /// another incarnation of that id is followed instead (a restart whose
+    /// token came before the old one went). Default `split_after / 4`.
+    pub takeover: Duration,
+    /// How long peers of another mission or scenario, with no peer of this
+    /// one heard, are tolerated before the node stops `WrongMission`.
+    /// Default `split_after / 4`.
+    pub mismatch_grace: Duration,
 }
 
 impl NodeConfig {
@@ -93,6 +105,10 @@ impl NodeConfig {
             split_after,
             linger,
             limits: InputLimits::from_scenario(scenario),
+            mission: short_mission_name(&scenario.mission.name),
+            incarnation: Incarnation::default(),
+            takeover: split_after / 4,
+            mismatch_grace: split_after / 4,
         }
     }
 
@@ -108,8 +124,8 @@ impl NodeConfig {
                 self.n
             ));
         }
-        if self.split_after.is_zero() {
-            return Err("split_after must be positive".into());
+        if self.split_after.is_zero() || self.takeover.is_zero() || self.mismatch_grace.is_zero() {
+            return Err("split_after, takeover and mismatch_grace must be positive".into());
         }
         self.limits.validate()
     }
@@ -122,6 +138,12 @@ pub enum Event {
     State { src: usize, bytes: Vec<u8> },
     /// Agent `id`'s liveliness token appeared (`present`) or vanished.
     Alive { id: usize, present: bool },
+    /// A state message on our own key from another session: a second
+    /// process with our id, or a replay of one of ours.
+    OwnKey { bytes: Vec<u8> },
+    /// A liveliness token of agent `id` of another mission (key
+    /// `cbba/<mission>/alive/<id>`) on the network we joined.
+    ForeignAlive { mission: String, id: usize },
     /// The build `gen` ended: the built state, or `None` when the worker
     /// abandoned it.
     Built {
@@ -185,12 +207,38 @@ pub struct NodeCounters {
     pub rejected_ahead: u64,
     /// Of `rejected`: a bid above the scenario's largest.
     pub rejected_bid: u64,
+    /// Of `rejected`: another mission's or scenario's digest.
+    pub rejected_foreign: u64,
+    /// Of `rejected`: from an incarnation of a peer other than the one followed.
+    pub rejected_duplicate: u64,
+    /// Of `rejected`: on our own key from another session.
+    pub rejected_own_key: u64,
     /// Messages from agents that are not neighbours.
     pub ignored: u64,
     /// Builds finished and adopted.
     pub builds: u64,
     /// Builds abandoned as stale.
     pub abandoned: u64,
+}
+
+/// Evidence that this agent's peers run another mission or scenario.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Mismatch {
+    /// The peer's agent id.
+    pub peer: usize,
+    /// Its mission name (from its message or its liveliness key).
+    pub mission: String,
+    /// Its scenario digest, when it came in a message.
+    pub digest: Option<u64>,
+}
+
+/// Another process seen publishing with this agent's id.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Duplicate {
+    /// Its incarnation.
+    pub other: Incarnation,
+    /// It is older: this process yielded (status `DuplicateId`).
+    pub yielded: bool,
 }
 
 /// One agent's decisions; see the module docs.
@@ -232,6 +280,17 @@ pub struct Node {
     counters: NodeCounters,
     /// The latest time given to the node (counters follow it when publishing).
     clock: Instant,
+    /// Per peer: the incarnation whose messages are followed, and when it
+    /// was last heard.
+    incarnations: Vec<Option<(Incarnation, Instant)>>,
+    /// Peers already warned about as having two processes.
+    warned_duplicate: BTreeSet<usize>,
+    /// A second process with our id, once seen.
+    duplicate: Option<Duplicate>,
+    /// A valid message from some peer was processed.
+    heard_valid: bool,
+    /// The first evidence of peers of another mission, and when.
+    mismatch: Option<(Mismatch, Instant)>,
 }
 
 impl Node {
@@ -260,6 +319,11 @@ impl Node {
             finish: None,
             counters: NodeCounters::default(),
             clock: start,
+            incarnations: vec![None; n],
+            warned_duplicate: BTreeSet::new(),
+            duplicate: None,
+            heard_valid: false,
+            mismatch: None,
             cbba,
             start,
             unix_start_ms,
@@ -307,6 +371,18 @@ impl Node {
         let publish = match event {
             Event::State { src, bytes } => self.on_state(src, &bytes, now, &mut out),
             Event::Alive { id, present } => self.on_liveliness(id, present, now, &mut out),
+            Event::OwnKey { bytes } => self.on_own_key(&bytes, now, &mut out),
+            Event::ForeignAlive { mission, id } => {
+                self.note_mismatch(
+                    Mismatch {
+                        peer: id,
+                        mission,
+                        digest: None,
+                    },
+                    now,
+                );
+                false
+            }
             Event::Built { gen, agent } => self.on_built(gen, agent, now, &mut out),
         };
         self.after(now, publish, &mut out);
@@ -321,6 +397,9 @@ impl Node {
             return out;
         }
         self.clock = self.clock.max(now);
+        if self.check_mismatch(now, &mut out) {
+            return out;
+        }
         self.check_membership(now, &mut out);
         self.after(now, true, &mut out);
         out
@@ -379,6 +458,18 @@ impl Node {
     pub fn finished_peers(&self) -> Vec<usize> {
         self.finished.iter().copied().collect()
     }
+    /// This process's incarnation.
+    pub fn incarnation(&self) -> Incarnation {
+        self.cfg.incarnation
+    }
+    /// A second process seen publishing with our id.
+    pub fn duplicate(&self) -> Option<Duplicate> {
+        self.duplicate
+    }
+    /// Evidence of peers of another mission or scenario (the first seen).
+    pub fn mismatch(&self) -> Option<&Mismatch> {
+        self.mismatch.as_ref().map(|(m, _)| m)
+    }
     /// Peers seen coming back after their token vanished.
     pub fn restarted(&self) -> Vec<usize> {
         self.restarted.iter().copied().collect()
@@ -408,17 +499,15 @@ impl Node {
         {
             Ok(m) => m,
             Err(e) => {
-                self.counters.rejected += 1;
-                match e {
-                    Reject::AheadOfClock { .. } => self.counters.rejected_ahead += 1,
-                    Reject::BidTooHigh { .. } => self.counters.rejected_bid += 1,
-                    _ => {}
-                }
-                debug!(src, "rejected: {e}");
+                self.count_reject(src, e, now);
                 return false;
             }
         };
+        if !self.follow_incarnation(src, &msg, now) {
+            return false;
+        }
         self.counters.received += 1;
+        self.heard_valid = true;
         if let Liveness::Vanished(at_ms) = self.liveness[src] {
             // Counters follow the sender's unix milliseconds, so a counter
             // above the vanishing time was sent after it: a new incarnation
@@ -451,6 +540,160 @@ impl Node {
         false
     }
 
+    /// Counts a rejected message of (or on the key of) agent `src`; another
+    /// mission's digest is also evidence for [`Node::check_mismatch`].
+    fn count_reject(&mut self, src: usize, e: Reject, now: Instant) {
+        self.counters.rejected += 1;
+        match e {
+            Reject::AheadOfClock { .. } => self.counters.rejected_ahead += 1,
+            Reject::BidTooHigh { .. } => self.counters.rejected_bid += 1,
+            Reject::Mission { hash, ref mission } => {
+                self.counters.rejected_foreign += 1;
+                let m = Mismatch {
+                    peer: src,
+                    mission: mission.clone(),
+                    digest: Some(hash),
+                };
+                self.note_mismatch(m, now);
+            }
+            _ => {}
+        }
+        debug!(src, "rejected: {e}");
+    }
+
+    /// Whether `msg` comes from the incarnation of `src` we follow. The
+    /// first one heard is followed; another replaces it when it was heard
+    /// after the followed one's token went, or once the followed one has
+    /// been silent for `takeover` (a restart). Otherwise two processes
+    /// publish as `src`: the other's messages are counted and dropped.
+    fn follow_incarnation(&mut self, src: usize, msg: &StateMessage, now: Instant) -> bool {
+        let inc = msg.incarnation;
+        match self.incarnations[src] {
+            Some((known, ref mut last)) if known == inc => {
+                *last = now;
+                true
+            }
+            Some((known, last)) => {
+                let after_vanish = matches!(self.liveness[src],
+                    Liveness::Vanished(at) if msg.cbba.counter > at);
+                if after_vanish || now - last >= self.cfg.takeover {
+                    info!(agent = src, old = %known, new = %inc, "following a new incarnation");
+                    self.incarnations[src] = Some((inc, now));
+                    true
+                } else {
+                    self.counters.rejected += 1;
+                    self.counters.rejected_duplicate += 1;
+                    if self.warned_duplicate.insert(src) {
+                        warn!(
+                            agent = src,
+                            followed = %known,
+                            other = %inc,
+                            "two processes publish as agent {src}: following the one heard first, dropping the other's messages"
+                        );
+                    }
+                    false
+                }
+            }
+            None => {
+                self.incarnations[src] = Some((inc, now));
+                true
+            }
+        }
+    }
+
+    /// A message on our own key from another session (ours never loop
+    /// back): a replay of ours (same incarnation: dropped), or a second
+    /// process with our id. The younger of the two yields: it stops with
+    /// `DuplicateId`; the older keeps the id and records the other.
+    fn on_own_key(&mut self, bytes: &[u8], now: Instant, out: &mut Vec<Action>) -> bool {
+        let (me, c) = (self.cfg.me, &self.cfg);
+        let msg = match StateMessage::decode(bytes, me, c.mission_hash, c.n, c.n_tasks)
+            .and_then(|m| c.limits.check(&m, self.unix_ms(now)).map(|()| m))
+        {
+            Ok(m) => m,
+            Err(e) => {
+                self.count_reject(me, e, now);
+                return false;
+            }
+        };
+        self.counters.rejected += 1;
+        self.counters.rejected_own_key += 1;
+        let own = self.cfg.incarnation;
+        if msg.incarnation == own {
+            debug!("a copy of one of our own messages on our key: dropped");
+            return false;
+        }
+        let yielded = msg.incarnation < own;
+        if self.duplicate.is_none() {
+            if yielded {
+                tracing::error!(
+                    other = %msg.incarnation,
+                    own = %own,
+                    "another process runs as agent {me} and started earlier: this one yields and stops"
+                );
+            } else {
+                tracing::error!(
+                    other = %msg.incarnation,
+                    own = %own,
+                    "another process runs as agent {me}, started later: it must yield; this one keeps the id"
+                );
+            }
+        }
+        if self.duplicate.is_none() || yielded {
+            self.duplicate = Some(Duplicate {
+                other: msg.incarnation,
+                yielded,
+            });
+        }
+        if yielded {
+            // No last message: peers follow the older process.
+            if let Some(b) = &self.build {
+                out.push(Action::Abandon { gen: b.gen });
+            }
+            self.finish = Some(AgentStatus::DuplicateId);
+            out.push(Action::Finish(AgentStatus::DuplicateId));
+        }
+        false
+    }
+
+    /// Keeps the first evidence of a peer of another mission or scenario.
+    fn note_mismatch(&mut self, m: Mismatch, now: Instant) {
+        if self.mismatch.is_none() {
+            let digest = m
+                .digest
+                .map_or(String::new(), |d| format!(" (scenario digest {d:016x})"));
+            warn!(
+                "peer {} runs mission `{}`{digest}, this agent mission `{}` (scenario digest {:016x})",
+                m.peer, m.mission, self.cfg.mission, self.cfg.mission_hash
+            );
+            self.mismatch = Some((m, now));
+        }
+    }
+
+    /// Stops `WrongMission` when peers of another mission or scenario have
+    /// been seen for `mismatch_grace` and no peer of ours ever was: this
+    /// agent is the one misconfigured. (Once a peer of ours is heard, such
+    /// evidence is only counted: the other side is.)
+    fn check_mismatch(&mut self, now: Instant, out: &mut Vec<Action>) -> bool {
+        let Some((m, at)) = &self.mismatch else {
+            return false;
+        };
+        if self.heard_valid || now - *at < self.cfg.mismatch_grace {
+            return false;
+        }
+        tracing::error!(
+            peer = m.peer,
+            mission = %m.mission,
+            "every peer heard runs another mission or scenario: stopping"
+        );
+        if let Some(b) = &self.build {
+            out.push(Action::Abandon { gen: b.gen });
+        }
+        self.finish = Some(AgentStatus::WrongMission);
+        out.push(Action::Finish(AgentStatus::WrongMission));
+        true
+    }
+
     fn on_liveliness(
         &mut self,
         k: usize,
@@ -466,6 +709,8 @@ impl Node {
             self.liveness[k] = Liveness::Present;
             if matches!(was, Liveness::Vanished(_)) {
                 info!(agent = k, "liveliness back: restarted peer rejoins");
+                // Whichever incarnation speaks next is followed.
+                self.incarnations[k] = None;
                 self.restarted.insert(k);
                 self.dead.remove(&k);
                 self.finished.remove(&k);
@@ -709,6 +954,8 @@ impl Node {
         Action::Publish(Box::new(StateMessage {
             version: WIRE_VERSION,
             mission_hash: self.cfg.mission_hash,
+            mission: self.cfg.mission.clone(),
+            incarnation: self.cfg.incarnation,
             cbba,
             digest,
             gossip: self.view.clone(),

@@ -87,7 +87,13 @@ impl Peer {
         cbba.set_counter_floor(UNIX0);
         Peer {
             node: Node::new(
-                NodeConfig::from_scenario(s, id, SPLIT, LINGER),
+                NodeConfig {
+                    incarnation: Incarnation {
+                        start_ms: UNIX0,
+                        nonce: id as u64,
+                    },
+                    ..NodeConfig::from_scenario(s, id, SPLIT, LINGER)
+                },
                 cbba,
                 t0,
                 UNIX0,
@@ -107,7 +113,13 @@ impl Peer {
         let mut cbba = p.node.cbba().clone();
         cbba.set_counter_floor(unix_ms);
         p.node = Node::new(
-            NodeConfig::from_scenario(s, id, SPLIT, LINGER),
+            NodeConfig {
+                incarnation: Incarnation {
+                    start_ms: unix_ms,
+                    nonce: 100 + id as u64,
+                },
+                ..NodeConfig::from_scenario(s, id, SPLIT, LINGER)
+            },
             cbba,
             now,
             unix_ms,
@@ -162,6 +174,17 @@ impl Peer {
         let a = self.node.step(
             Event::State {
                 src: msg.cbba.sender,
+                bytes: msg.encode(),
+            },
+            now,
+        );
+        self.take(a);
+    }
+
+    /// A message heard on this peer's own key (from another session).
+    fn own_key(&mut self, msg: &StateMessage, now: Instant) {
+        let a = self.node.step(
+            Event::OwnKey {
                 bytes: msg.encode(),
             },
             now,
@@ -775,4 +798,133 @@ fn a_peer_dead_on_token_loss_is_revived_by_its_fresh_messages() {
         }
     }
     assert_eq!(held.len(), 3, "every task is served once");
+}
+
+// ---- two processes with one id, another mission (issue 13) -------------
+
+#[test]
+fn a_second_process_with_our_id_yields_if_younger_the_older_keeps_the_id() {
+    let t0 = Instant::now();
+    let (s, mut peers) = three(t0);
+    let now = t0 + ms(100);
+    exchange(&mut peers, now);
+    // A second agent 1, started 100 ms later.
+    let mut dup = Peer::incarnation(&s, 1, now, UNIX0 + 100);
+    dup.start(now);
+    let (orig_msg, dup_msg) = (peers[1].last().clone(), dup.last().clone());
+    assert_ne!(orig_msg.incarnation, dup_msg.incarnation);
+    // Each hears the other on its own key.
+    dup.own_key(&orig_msg, now + ms(10));
+    peers[1].own_key(&dup_msg, now + ms(10));
+    assert_eq!(
+        dup.finish,
+        Some(AgentStatus::DuplicateId),
+        "the younger yields: {:?}",
+        dup.node.counters()
+    );
+    let d = dup.node.duplicate().expect("recorded");
+    assert!(d.yielded && d.other == orig_msg.incarnation);
+    assert_eq!(dup.node.counters().rejected_own_key, 1);
+    assert_eq!(peers[1].finish, None, "the older keeps running");
+    let d = peers[1].node.duplicate().expect("recorded");
+    assert!(!d.yielded && d.other == dup_msg.incarnation);
+    // A copy of our own message (a replay) is dropped, not a duplicate.
+    let mut lone = Peer::new(&s, 2, t0);
+    lone.start(t0);
+    let own = lone.last().clone();
+    lone.own_key(&own, t0 + ms(5));
+    assert_eq!(lone.node.counters().rejected_own_key, 1);
+    assert!(lone.node.duplicate().is_none() && lone.finish.is_none());
+    // Nothing is merged from our own key.
+    assert_eq!(peers[1].node.counters().received, 2);
+}
+
+#[test]
+fn peers_follow_the_incarnation_heard_first_and_drop_a_second_one() {
+    let t0 = Instant::now();
+    let (s, mut peers) = three(t0);
+    let mut now = t0 + ms(100);
+    exchange(&mut peers, now);
+    let mut dup = Peer::incarnation(&s, 1, now, UNIX0 + 100);
+    dup.start(now);
+    let before = peers[0].node.counters();
+    now += ms(50);
+    peers[0].hear(&dup.last().clone(), now);
+    let c = peers[0].node.counters();
+    assert_eq!(c.rejected_duplicate, before.rejected_duplicate + 1);
+    assert_eq!(c.received, before.received, "not merged");
+    // The original keeps being followed.
+    peers[1].tick(now);
+    let m1 = peers[1].last().clone();
+    peers[0].hear(&m1, now);
+    assert_eq!(peers[0].node.counters().received, before.received + 1);
+    // Once the followed one is silent for `takeover` (a restart whose
+    // token came first), the other is followed.
+    now += SPLIT / 4;
+    dup.tick(now);
+    peers[0].hear(&dup.last().clone(), now);
+    assert_eq!(peers[0].node.counters().received, before.received + 2);
+}
+
+/// Agent 0 of `s`, alone, hearing agent 1 of another version of the scenario.
+fn foreign_version(t0: Instant) -> (Peer, StateMessage) {
+    let s = scenario();
+    let text = SCENARIO.replace("reward = 50.0", "reward = 51.0");
+    let other = Scenario::from_toml(&text, "other.toml").expect("scenario");
+    assert_ne!(s.mission_hash(), other.mission_hash());
+    let mut p = Peer::new(&s, 0, t0);
+    p.start(t0);
+    let mut q = Peer::new(&other, 1, t0);
+    q.start(t0);
+    (p, q.last().clone())
+}
+
+#[test]
+fn an_agent_hearing_only_another_scenario_stops_wrong_mission() {
+    let t0 = Instant::now();
+    let (mut p, foreign) = foreign_version(t0);
+    p.hear(&foreign, t0 + ms(100));
+    let c = p.node.counters();
+    assert_eq!((c.rejected, c.rejected_foreign, c.received), (1, 1, 0));
+    let m = p.node.mismatch().expect("evidence").clone();
+    assert_eq!(m.peer, 1);
+    assert_eq!(m.mission, "node-test");
+    assert_eq!(m.digest, Some(foreign.mission_hash));
+    p.tick(t0 + ms(100) + SPLIT / 8);
+    assert_eq!(p.finish, None, "within the grace");
+    p.tick(t0 + ms(100) + SPLIT / 4);
+    assert_eq!(p.finish, Some(AgentStatus::WrongMission));
+    assert_eq!(p.node.finished_with(), Some(AgentStatus::WrongMission));
+}
+
+#[test]
+fn another_missions_token_alone_stops_wrong_mission_a_team_member_only_counts() {
+    let t0 = Instant::now();
+    let s = scenario();
+    let mut p = Peer::new(&s, 0, t0);
+    p.start(t0);
+    let a = p.node.step(
+        Event::ForeignAlive {
+            mission: "other".into(),
+            id: 2,
+        },
+        t0,
+    );
+    p.take(a);
+    assert_eq!(
+        p.node.mismatch().map(|m| (m.peer, m.digest)),
+        Some((2, None))
+    );
+    p.tick(t0 + SPLIT / 4);
+    assert_eq!(p.finish, Some(AgentStatus::WrongMission));
+
+    // A member of a working team: the foreign peer is only counted.
+    let (_s, mut peers) = three(t0);
+    let (_, foreign) = foreign_version(t0);
+    let now = t0 + ms(100);
+    exchange(&mut peers, now);
+    peers[0].hear(&foreign, now);
+    assert_eq!(peers[0].node.counters().rejected_foreign, 1);
+    run_to_end(&mut peers, now, Duration::from_secs(10));
+    assert_eq!(peers[0].finish, Some(AgentStatus::Done));
 }

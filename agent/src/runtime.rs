@@ -17,13 +17,16 @@
 //! (`max_publish_gap_ms` in the result).
 
 use crate::inbox::Inbox;
-use crate::node::{Action, Event, Node, NodeConfig};
+use crate::node::{Action, Duplicate, Event, Mismatch, Node, NodeConfig};
 use crate::planner::{Commit, Planner, Report};
 use crate::transport::{Inbound, Transport};
-use crate::wire::Keys;
+use crate::wire::{Incarnation, Keys};
 use crate::{AgentConfig, AgentError, Result};
 use cbba::CbbaAgent;
-use cbba_results::{write_result, AgentResult, AgentStatus, Counters, TaskView};
+use cbba_results::{
+    duplicate_result_path, write_result, write_result_at, AgentResult, AgentStatus, Counters,
+    TaskView,
+};
 use netem::Netem;
 use std::future::Future;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
@@ -61,7 +64,10 @@ pub async fn run(cfg: AgentConfig, shutdown: impl Future<Output = ()>) -> Result
     cbba_cfg.bundle.threads = cfg.threads;
     let mut cbba = CbbaAgent::new(cbba_cfg)?;
     cbba.set_counter_floor(unix_start);
-    let node_cfg = NodeConfig::from_scenario(scenario, me, cfg.split_after, cfg.linger);
+    let incarnation = Incarnation::fresh(unix_start);
+    info!(%incarnation, "incarnation");
+    let mut node_cfg = NodeConfig::from_scenario(scenario, me, cfg.split_after, cfg.linger);
+    node_cfg.incarnation = incarnation;
     node_cfg.validate().map_err(|message| AgentError::Arg {
         flag: "--id".into(),
         message,
@@ -114,16 +120,26 @@ pub async fn run(cfg: AgentConfig, shutdown: impl Future<Output = ()>) -> Result
                     node.reject();
                 }
                 // One message per turn: the other branches stay served.
-                if let Some((key_id, bytes)) = inbox.take() {
-                    if node.admit(key_id) {
-                        net.push(key_id, bytes);
+                match inbox.take() {
+                    // Not through netem: no link of ours carried it.
+                    Some((key_id, bytes)) if key_id == me => {
+                        node.step(Event::OwnKey { bytes }, Instant::now())
                     }
+                    Some((key_id, bytes)) => {
+                        if node.admit(key_id) {
+                            net.push(key_id, bytes);
+                        }
+                        Vec::new()
+                    }
+                    None => Vec::new(),
                 }
-                Vec::new()
             }
             Some(inbound) = in_rx.recv() => match inbound {
                 Inbound::Alive { id, present } => {
                     node.step(Event::Alive { id, present }, Instant::now())
+                }
+                Inbound::Foreign { mission, id } => {
+                    node.step(Event::ForeignAlive { mission, id }, Instant::now())
                 }
             },
             Some((src, bytes)) = net_rx.recv() => {
@@ -192,13 +208,36 @@ pub async fn run(cfg: AgentConfig, shutdown: impl Future<Output = ()>) -> Result
         bid_candidates: commit.as_ref().map_or(0, |c| c.bundle_stats.candidates),
         bid_solved: commit.as_ref().map_or(0, |c| c.bundle_stats.solved),
         bid_pruned: commit.as_ref().map_or(0, |c| c.bundle_stats.pruned),
+        rejected_ahead: nc.rejected_ahead,
+        rejected_bid: nc.rejected_bid,
+        rejected_foreign: nc.rejected_foreign,
+        rejected_duplicate: nc.rejected_duplicate,
+        rejected_own_key: nc.rejected_own_key,
+        inbox_superseded: inbox.stats().superseded,
     };
     let result = result(&cfg, &node, status, commit, counters, d.max_gap, start);
-    let plan = serde_json::to_vec(&result.legs).unwrap_or_default();
-    if let Err(e) = transport.publish_plan(plan).await {
-        warn!("{e}");
+    let misconfigured = matches!(status, AgentStatus::DuplicateId | AgentStatus::WrongMission);
+    if !misconfigured {
+        let plan = serde_json::to_vec(&result.legs).unwrap_or_default();
+        if let Err(e) = transport.publish_plan(plan).await {
+            warn!("{e}");
+        }
     }
-    write_result(&cfg.out, me, &result)?;
+    if let Some(e) = result
+        .duplicate_id
+        .iter()
+        .chain(&result.config_mismatch)
+        .next()
+    {
+        tracing::error!("{e}");
+    }
+    if status == AgentStatus::DuplicateId {
+        // The older process owns agent-<id>.json.
+        let path = duplicate_result_path(&cfg.out, me, incarnation.nonce);
+        write_result_at(&path, &result)?;
+    } else {
+        write_result(&cfg.out, me, &result)?;
+    }
     info!(
         status = ?result.status,
         digest = %result.digest,
@@ -269,6 +308,8 @@ impl Driver<'_> {
             return self.last_commit.take();
         }
         let wait = match status {
+            // Not this process's plan to report.
+            AgentStatus::DuplicateId | AgentStatus::WrongMission => return None,
             AgentStatus::Done | AgentStatus::Split => Duration::from_secs(30),
             // A build still runs there: its next answer would be late.
             AgentStatus::Timeout | AgentStatus::Interrupted if self.planner.busy() => {
@@ -361,5 +402,50 @@ fn result(
         agreed_after_s: node.agreed_after_s(),
         max_publish_gap_ms: max_gap.as_secs_f64() * 1e3,
         wall_time_s: start.elapsed().as_secs_f64(),
+        incarnation: node.incarnation().to_string(),
+        duplicate_id: node
+            .duplicate()
+            .map(|d| duplicate_text(cfg.id, node.incarnation(), d)),
+        config_mismatch: node
+            .mismatch()
+            .filter(|_| status == AgentStatus::WrongMission)
+            .map(|m| mismatch_text(cfg, m)),
     }
+}
+
+/// The one-line account of a second process with our id.
+pub(crate) fn duplicate_text(id: usize, own: Incarnation, d: Duplicate) -> String {
+    if d.yielded {
+        format!(
+            "another process runs as agent {id} (incarnation {}, started earlier): this process (incarnation {own}) yielded and stopped; two processes were started with --id {id}",
+            d.other
+        )
+    } else {
+        format!(
+            "a second process ran as agent {id} (incarnation {}, started later): it yields; this process (incarnation {own}) kept the id; two processes were started with --id {id}",
+            d.other
+        )
+    }
+}
+
+/// The one-line config error of an agent whose peers run another mission.
+pub(crate) fn mismatch_text(cfg: &AgentConfig, m: &Mismatch) -> String {
+    let s = &cfg.scenario;
+    let theirs = match m.digest {
+        Some(d) => format!("scenario digest {d:016x}"),
+        None => "seen by its liveliness token".into(),
+    };
+    format!(
+        "peer {} runs mission `{}` ({theirs}) but this agent loaded mission `{}` (scenario digest {:016x}) from {}; no peer of this mission was heard (connected to {})",
+        m.peer,
+        m.mission,
+        s.mission.name,
+        s.mission_hash(),
+        s.source.display(),
+        if cfg.connect.is_empty() {
+            "nothing".into()
+        } else {
+            cfg.connect.join(", ")
+        }
+    )
 }

@@ -10,7 +10,7 @@ use tokio::sync::mpsc;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::CongestionControl;
-use zenoh::sample::SampleKind;
+use zenoh::sample::{Locality, SampleKind};
 use zenoh::Session;
 
 /// Longest wait for each step of [`Transport::close`].
@@ -25,6 +25,8 @@ const ZENOH_HEADROOM: usize = 4096;
 pub enum Inbound {
     /// A liveliness token appeared (`present`) or vanished.
     Alive { id: usize, present: bool },
+    /// A liveliness token of another mission appeared (`cbba/<mission>/alive/<id>`).
+    Foreign { mission: String, id: usize },
 }
 
 /// How long one publication may block on a slow peer (zenoh's
@@ -114,6 +116,9 @@ impl Transport {
         let state_pub = session
             .declare_publisher(keys.state(me))
             .congestion_control(CongestionControl::Block)
+            // Our own messages never loop back to our subscriber, so
+            // anything on our key comes from another session.
+            .allowed_destination(Locality::Remote)
             .await
             .map_err(|e| zerr("declare state publisher", e))?;
         let plan_pub = session
@@ -127,7 +132,6 @@ impl Transport {
             .callback(move |sample| {
                 let key = sample.key_expr().as_str();
                 match k.id_of("state", key) {
-                    Some(id) if id == me => {}
                     // Not even copied: the inbox only counts it.
                     Some(_) if sample.payload().len() > MAX_MESSAGE_BYTES => inbox.reject(),
                     Some(key_id) => inbox.put(key_id, sample.payload().to_bytes().into_owned()),
@@ -142,13 +146,19 @@ impl Transport {
         let k = keys.clone();
         let alive_sub = session
             .liveliness()
-            .declare_subscriber(keys.alive_all())
+            // Every mission's tokens: peers of another mission are seen too.
+            .declare_subscriber(Keys::alive_any())
             .history(true)
             .callback(move |sample| {
-                if let Some(id) = k.id_of("alive", sample.key_expr().as_str()) {
+                let key = sample.key_expr().as_str();
+                let present = sample.kind() == SampleKind::Put;
+                if let Some(id) = k.id_of("alive", key) {
                     if id != me {
-                        let present = sample.kind() == SampleKind::Put;
                         let _ = tx.send(Inbound::Alive { id, present });
+                    }
+                } else if let Some((mission, id)) = Keys::parse_alive(key) {
+                    if present {
+                        let _ = tx.send(Inbound::Foreign { mission, id });
                     }
                 }
             })

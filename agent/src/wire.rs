@@ -11,10 +11,23 @@ use cbba::CbbaMessage;
 use serde::{Deserialize, Serialize};
 
 /// Wire format version; bumped on any change of [`StateMessage`].
-pub const WIRE_VERSION: u16 = 2;
+pub const WIRE_VERSION: u16 = 3;
 
 /// Largest accepted message (bytes). A 100-agent, 1000-task state is ~30 kB.
 pub const MAX_MESSAGE_BYTES: usize = 1 << 20;
+
+/// Longest mission name carried in a message (bytes); longer names are cut
+/// at a character boundary (the name only labels errors; the hash decides).
+pub const MAX_MISSION_NAME: usize = 64;
+
+/// `name` cut to [`MAX_MISSION_NAME`] bytes at a character boundary.
+pub fn short_mission_name(name: &str) -> String {
+    let mut end = name.len().min(MAX_MISSION_NAME);
+    while !name.is_char_boundary(end) {
+        end -= 1;
+    }
+    name[..end].to_string()
+}
 
 /// One agent's latest self-report, as known to the sender of a message
 /// (directly or relayed). Freshness is the reporter's own counter.
@@ -42,13 +55,58 @@ impl Gossip {
     }
 }
 
+/// One run of one agent process: two processes publishing with the same
+/// id differ here (docs/DESIGN.md §6, "Two processes with one id").
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize,
+)]
+pub struct Incarnation {
+    /// Unix time (ms) when the process started: the older process keeps the id.
+    pub start_ms: u64,
+    /// Random per process (ties of `start_ms`, and a process's own messages
+    /// told from another's).
+    pub nonce: u64,
+}
+
+impl Incarnation {
+    /// A fresh incarnation starting at `start_ms`, its nonce drawn from the
+    /// OS-seeded hasher, the process id and the time (deliberately not
+    /// seeded: it must differ between processes).
+    pub fn fresh(start_ms: u64) -> Incarnation {
+        use std::hash::{BuildHasher, Hasher};
+        let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+        h.write_u32(std::process::id());
+        h.write_u64(start_ms);
+        let t = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos() as u64);
+        h.write_u64(t);
+        Incarnation {
+            start_ms,
+            nonce: h.finish(),
+        }
+    }
+}
+
+impl std::fmt::Display for Incarnation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}-{:016x}", self.start_ms, self.nonce)
+    }
+}
+
 /// The consensus message published on `cbba/<mission>/state/<id>`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StateMessage {
     /// [`WIRE_VERSION`].
     pub version: u16,
-    /// `Scenario::mission_hash()` of the sender's scenario.
+    /// `Scenario::mission_hash()` of the sender's scenario: the digest of
+    /// the whole loaded scenario, so another version of it is caught too.
     pub mission_hash: u64,
+    /// The sender's `[mission] name` (at most [`MAX_MISSION_NAME`] bytes),
+    /// to name it in the error when `mission_hash` is not ours.
+    pub mission: String,
+    /// The sending process's incarnation.
+    pub incarnation: Incarnation,
     /// Sender, counter, y, z, s.
     pub cbba: CbbaMessage,
     /// `cbba::digest_of(y, z)`, checked on receipt.
@@ -73,8 +131,10 @@ pub enum Reject {
     Decode(String),
     #[error("wire version {0}, expected {WIRE_VERSION}")]
     Version(u16),
-    #[error("mission hash {0:016x} is another mission's")]
-    Mission(u64),
+    #[error("mission `{mission}` with scenario digest {hash:016x} is another mission's or another version of the scenario")]
+    Mission { hash: u64, mission: String },
+    #[error("mission name of {0} bytes is above {MAX_MISSION_NAME}")]
+    MissionName(usize),
     #[error("sender {claimed} published on the key of agent {key}")]
     Impostor { claimed: usize, key: usize },
     #[error("invalid: {0}")]
@@ -139,6 +199,22 @@ impl Keys {
     }
     pub fn alive_all(&self) -> String {
         format!("cbba/{}/alive/*", self.mission)
+    }
+
+    /// `cbba/*/alive/*`: every mission's liveliness tokens, so an agent
+    /// sees peers of another mission it is connected to.
+    pub fn alive_any() -> &'static str {
+        "cbba/*/alive/*"
+    }
+
+    /// (mission, id) of any mission's liveliness key `cbba/<mission>/alive/<id>`.
+    pub fn parse_alive(key: &str) -> Option<(String, usize)> {
+        let rest = key.strip_prefix("cbba/")?;
+        let (mission, _) = rest.split_once("/alive/")?;
+        if mission.is_empty() || mission.contains('/') {
+            return None;
+        }
+        Some((mission.to_string(), Keys::new(mission).id_of("alive", key)?))
     }
 
     /// The agent id at the end of one of this mission's keys of `kind`
@@ -220,8 +296,14 @@ impl StateMessage {
         if self.version != WIRE_VERSION {
             return Err(Reject::Version(self.version));
         }
+        if self.mission.len() > MAX_MISSION_NAME {
+            return Err(Reject::MissionName(self.mission.len()));
+        }
         if self.mission_hash != mission_hash {
-            return Err(Reject::Mission(self.mission_hash));
+            return Err(Reject::Mission {
+                hash: self.mission_hash,
+                mission: self.mission.clone(),
+            });
         }
         if self.cbba.sender != key_id {
             return Err(Reject::Impostor {
@@ -266,5 +348,34 @@ mod tests {
         assert_eq!(k.id_of("state", "cbba/paper_exp_2_/state/x"), None);
         assert_eq!(k.id_of("state", "cbba/paper_exp_2_/state/"), None);
         assert_eq!(k.id_of("state", "cbba/paper_exp_2_/state/1/2"), None);
+        assert_eq!(
+            Keys::parse_alive(&k.alive(3)),
+            Some(("paper_exp_2_".to_string(), 3))
+        );
+        assert_eq!(
+            Keys::parse_alive("cbba/other/alive/12"),
+            Some(("other".into(), 12))
+        );
+        assert_eq!(Keys::parse_alive("cbba/other/state/12"), None);
+        assert_eq!(Keys::parse_alive("cbba/a/b/alive/1"), None);
+        assert_eq!(Keys::parse_alive("cbba//alive/1"), None);
+        assert_eq!(Keys::parse_alive("cbba/x/alive/1x"), None);
+    }
+
+    #[test]
+    fn mission_names_are_cut_at_a_character_boundary() {
+        assert_eq!(short_mission_name("abc"), "abc");
+        let long = "é".repeat(40); // 80 bytes
+        let cut = short_mission_name(&long);
+        assert!(cut.len() <= MAX_MISSION_NAME && long.starts_with(&cut));
+    }
+
+    #[test]
+    fn incarnations_differ_between_draws_and_order_by_start() {
+        let a = Incarnation::fresh(5);
+        let b = Incarnation::fresh(5);
+        assert_ne!(a.nonce, b.nonce);
+        assert!(Incarnation::fresh(4) < a);
+        assert!(a.to_string().starts_with("5-"));
     }
 }

@@ -35,6 +35,8 @@ fn good() -> StateMessage {
     StateMessage {
         version: WIRE_VERSION,
         mission_hash: HASH,
+        mission: "codec".into(),
+        incarnation: Default::default(),
         cbba,
         digest,
         gossip,
@@ -59,7 +61,7 @@ fn foreign_mission_impostor_and_version_are_rejected() {
     let bytes = good().encode();
     assert!(matches!(
         StateMessage::decode(&bytes, 1, HASH ^ 1, N, M),
-        Err(Reject::Mission(_))
+        Err(Reject::Mission { .. })
     ));
     assert_eq!(
         decode(&bytes, 2),

@@ -189,6 +189,8 @@ fn inject(
             StateMessage {
                 version: WIRE_VERSION,
                 mission_hash: hash,
+                mission: mission.clone(),
+                incarnation: Default::default(),
                 cbba,
                 digest,
                 gossip,

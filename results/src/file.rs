@@ -11,8 +11,25 @@ pub fn result_path(out: &Path, id: usize) -> PathBuf {
 /// Writes `<out>/agent-<id>.json` via a temporary file and a rename, so
 /// readers never see half a file.
 pub fn write_result(out: &Path, id: usize, result: &AgentResult) -> Result<()> {
-    let path = result_path(out, id);
-    let tmp = out.join(format!(".agent-{id}.json.tmp"));
+    write_result_at(&result_path(out, id), result)
+}
+
+/// Path of the result a process that yielded its id to an older one
+/// writes (`nonce`: its incarnation nonce), so it never replaces the
+/// rightful agent's `agent-<id>.json`.
+pub fn duplicate_result_path(out: &Path, id: usize, nonce: u64) -> PathBuf {
+    out.join(format!("agent-{id}.duplicate-{nonce:016x}.json"))
+}
+
+/// Writes `result` to `path` via a temporary file (named per process: two
+/// processes with one id may write at once) and a rename.
+pub fn write_result_at(path: &Path, result: &AgentResult) -> Result<()> {
+    let path = path.to_path_buf();
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
     let io = |source| ResultsError::Io {
         path: path.clone(),
         source,

@@ -11,6 +11,6 @@ mod ports;
 mod types;
 
 pub use error::{Result, ResultsError};
-pub use file::{read_result, result_path, write_result};
+pub use file::{duplicate_result_path, read_result, result_path, write_result, write_result_at};
 pub use ports::{free_ports, listen_port_range};
 pub use types::{AgentResult, AgentStatus, Counters, LegResult, TaskView};

@@ -17,6 +17,13 @@ pub enum AgentStatus {
     Timeout,
     /// Stopped by SIGINT/SIGTERM before agreement.
     Interrupted,
+    /// Yielded to an older process running with the same agent id
+    /// (`duplicate_id` says which); exit code 2. Its file is
+    /// `agent-<id>.duplicate-<nonce>.json`, never the other's `agent-<id>.json`.
+    DuplicateId,
+    /// Its peers run another mission or another version of the scenario
+    /// (`config_mismatch` says which) and none runs this one; exit code 2.
+    WrongMission,
 }
 
 /// One leg of the committed trajectory: from the previous task (or the
@@ -102,6 +109,28 @@ pub struct Counters {
     /// could not win (`bid_candidates = bid_solved + bid_pruned`).
     #[serde(default)]
     pub bid_pruned: u64,
+    /// Of `messages_rejected`: a counter, timestamp or gossip counter above
+    /// the receiver's clock plus the slack.
+    #[serde(default)]
+    pub rejected_ahead: u64,
+    /// Of `messages_rejected`: a bid above the scenario's largest.
+    #[serde(default)]
+    pub rejected_bid: u64,
+    /// Of `messages_rejected`: another mission's or scenario's digest.
+    #[serde(default)]
+    pub rejected_foreign: u64,
+    /// Of `messages_rejected`: on a peer's key from a second process with
+    /// that peer's id (not the incarnation this agent follows).
+    #[serde(default)]
+    pub rejected_duplicate: u64,
+    /// Of `messages_rejected`: on this agent's own key from another session
+    /// (a second process with its id, or a replay of its own messages).
+    #[serde(default)]
+    pub rejected_own_key: u64,
+    /// Messages replaced in the per-sender inbox by a newer one of the same
+    /// sender before the loop read them (a flood costs one slot).
+    #[serde(default)]
+    pub inbox_superseded: u64,
 }
 
 /// Everything one agent reports (`<out>/agent-<id>.json`).
@@ -158,4 +187,15 @@ pub struct AgentResult {
     pub max_publish_gap_ms: f64,
     /// Seconds from process start to writing this file.
     pub wall_time_s: f64,
+    /// This process's incarnation, `<start unix ms>-<nonce hex>`: two
+    /// processes with one id differ here.
+    #[serde(default)]
+    pub incarnation: String,
+    /// Another process published as this agent (a second process with the
+    /// same id), in words; set whichever of the two yielded.
+    #[serde(default)]
+    pub duplicate_id: Option<String>,
+    /// Why this agent stopped with status `wrong_mission`, in words.
+    #[serde(default)]
+    pub config_mismatch: Option<String>,
 }

@@ -2,7 +2,9 @@
 //! [--connect EP]... [--timeout S] [--split-after S] [--linger S]`
 //!
 //! Exit codes: 0 done (or split), 1 environment failure (zenoh, files),
-//! 2 bad arguments or config, 3 timeout, 130 interrupted.
+//! 2 bad arguments or config (also found at run time: its peers run
+//! another mission or scenario, or an older process has its id), 3
+//! timeout, 130 interrupted.
 
 use agent::{AgentStatus, Args};
 use clap::Parser;
@@ -66,6 +68,14 @@ fn main() -> ExitCode {
             AgentStatus::Interrupted => {
                 eprintln!("cbba-agent {id}: interrupted");
                 130
+            }
+            AgentStatus::DuplicateId | AgentStatus::WrongMission => {
+                let why = r.duplicate_id.iter().chain(&r.config_mismatch).next();
+                eprintln!(
+                    "cbba-agent {id}: {}",
+                    why.map_or("misconfigured", String::as_str)
+                );
+                2
             }
         },
         Err(e) => {

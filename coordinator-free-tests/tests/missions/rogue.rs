@@ -32,6 +32,8 @@ fn well_formed(m: &Mission, sender: usize) -> StateMessage {
     StateMessage {
         version: WIRE_VERSION,
         mission_hash: m.scenario.mission_hash(),
+        mission: m.scenario.mission.name.clone(),
+        incarnation: Default::default(),
         cbba,
         digest,
         gossip,
@@ -85,7 +87,7 @@ fn junk_is_really_rejected_by_the_agents_decoder() -> anyhow::Result<()> {
         let e = StateMessage::decode(&bytes, key, hash, n, t)
             .expect_err(&format!("{what} was accepted"));
         let expected = match what {
-            "other mission" => matches!(e, Reject::Mission(_)),
+            "other mission" => matches!(e, Reject::Mission { .. }),
             "wire version" => matches!(e, Reject::Version(_)),
             "NaN bid" => matches!(e, Reject::Invalid(_)),
             "impostor" => matches!(e, Reject::Impostor { .. }),
