@@ -36,8 +36,12 @@ pub struct Invariants {
     pub view: Vec<(Option<usize>, Option<f64>)>,
     /// Task name → committed arrival.
     pub arrival_of: BTreeMap<String, f64>,
-    /// Task name → the agent whose path holds it.
+    /// Task name → the agent whose path holds it (the first, in id order,
+    /// when several do: see `double_assigned`).
     pub holder: BTreeMap<String, usize>,
+    /// Task name → every agent whose path holds it, for tasks in two or
+    /// more paths: not a valid plan, whatever else holds.
+    pub double_assigned: BTreeMap<String, Vec<usize>>,
     /// Every failed invariant, in words, most fundamental first.
     pub problems: Vec<String>,
     /// Things worth knowing that fail nothing.
@@ -106,6 +110,7 @@ pub fn check(scenario: &Scenario, alive: &[&AgentResult], absent: &BTreeSet<usiz
     // Conflicts.
     let mut conflict_free = true;
     let mut holder: BTreeMap<String, usize> = BTreeMap::new();
+    let mut holders: BTreeMap<String, Vec<usize>> = BTreeMap::new();
     let mut arrival_of: BTreeMap<String, f64> = BTreeMap::new();
     for r in alive {
         let cap = scenario.agents[r.id].capacity;
@@ -133,18 +138,15 @@ pub fn check(scenario: &Scenario, alive: &[&AgentResult], absent: &BTreeSet<usiz
                 problems.push(format!("agent {}: path has unknown task `{task}`", r.id));
                 continue;
             };
-            if let Some(other) = holder.insert(task.clone(), r.id) {
+            let agents = holders.entry(task.clone()).or_default();
+            if agents.contains(&r.id) {
                 conflict_free = false;
-                problems.push(if other == r.id {
-                    format!("conflict: `{task}` twice in agent {}'s path", r.id)
-                } else {
-                    format!(
-                        "conflict: `{task}` in the paths of agents {other} and {}",
-                        r.id
-                    )
-                });
+                problems.push(format!("conflict: `{task}` twice in agent {}'s path", r.id));
+            } else {
+                agents.push(r.id);
             }
-            arrival_of.insert(task.clone(), t);
+            holder.entry(task.clone()).or_insert(r.id);
+            arrival_of.entry(task.clone()).or_insert(t);
             if view[j].0 != Some(r.id) {
                 conflict_free = false;
                 problems.push(format!(
@@ -155,9 +157,26 @@ pub fn check(scenario: &Scenario, alive: &[&AgentResult], absent: &BTreeSet<usiz
             }
         }
     }
+    // A task in two paths first: two vehicles would serve it.
+    let double_assigned: BTreeMap<String, Vec<usize>> =
+        holders.into_iter().filter(|(_, a)| a.len() > 1).collect();
+    let mut double = Vec::new();
+    for (task, agents) in &double_assigned {
+        conflict_free = false;
+        double.push(format!(
+            "conflict: `{task}` in the paths of agents {} ({}): not a valid plan",
+            and_list(agents.iter().map(|a| a.to_string())),
+            agents
+                .iter()
+                .map(|&a| scenario.agents.get(a).map_or("?", |x| x.name.as_str()))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+    }
+    problems.splice(0..0, double);
     for (j, t) in scenario.tasks.iter().enumerate() {
         if let Some(w) = view[j].0 {
-            let in_path = holder.get(&t.name) == Some(&w);
+            let in_path = alive.iter().any(|r| r.id == w && r.path.contains(&t.name));
             if !absent.contains(&w) && alive.iter().any(|r| r.id == w) && !in_path {
                 conflict_free = false;
                 problems.push(format!(
@@ -276,8 +295,18 @@ pub fn check(scenario: &Scenario, alive: &[&AgentResult], absent: &BTreeSet<usiz
         view,
         arrival_of,
         holder,
+        double_assigned,
         problems,
         notes,
+    }
+}
+
+/// "0 and 1", "0, 1 and 2".
+fn and_list(items: impl Iterator<Item = String>) -> String {
+    let v: Vec<String> = items.collect();
+    match v.split_last() {
+        Some((last, rest)) if !rest.is_empty() => format!("{} and {last}", rest.join(", ")),
+        _ => v.join(""),
     }
 }
 

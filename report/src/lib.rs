@@ -52,8 +52,8 @@ pub use error::{ReportError, Result};
 pub use plot::{agent_colour, clip_rect, clip_segment, convex_hull, draw_all};
 pub use summary::{
     agent_file_path, read_agent_file, summarize, summarize_dir, verify_agent, AgentFile,
-    AgentSummary, AgentVerification, Outcome, RunInfo, Summary, TaskSummary, Verification,
-    SEPARATION_STEP_S,
+    AgentSummary, AgentVerification, DoubleAssignment, Outcome, RunInfo, Summary, TaskSummary,
+    Verification, SEPARATION_STEP_S,
 };
 pub use sweep::{
     parse_run_name, plot as plot_sweep, read_run, read_runs, render as render_sweep,

@@ -81,6 +81,11 @@ pub enum Outcome {
     Split,
     Timeout,
     Interrupted,
+    /// Yielded to an older process with its id (a second process was
+    /// started with the same `--id`).
+    DuplicateId,
+    /// Its peers ran another mission or scenario.
+    WrongMission,
     /// SIGKILLed by the runner (fault injection).
     Killed,
     /// No result file.
@@ -96,6 +101,8 @@ impl From<AgentStatus> for Outcome {
             AgentStatus::Split => Outcome::Split,
             AgentStatus::Timeout => Outcome::Timeout,
             AgentStatus::Interrupted => Outcome::Interrupted,
+            AgentStatus::DuplicateId => Outcome::DuplicateId,
+            AgentStatus::WrongMission => Outcome::WrongMission,
         }
     }
 }
@@ -107,6 +114,8 @@ impl Outcome {
             Outcome::Split => "split",
             Outcome::Timeout => "timeout",
             Outcome::Interrupted => "interrupted",
+            Outcome::DuplicateId => "duplicate_id",
+            Outcome::WrongMission => "wrong_mission",
             Outcome::Killed => "killed",
             Outcome::Missing => "missing",
             Outcome::Unreadable => "unreadable",
@@ -181,6 +190,14 @@ pub struct TaskSummary {
     pub arrival: Option<f64>,
 }
 
+/// A task in two or more survivors' paths: the plan is not valid.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct DoubleAssignment {
+    pub task: String,
+    /// The agents whose paths hold it (ids, ascending).
+    pub agents: Vec<usize>,
+}
+
 /// Verification of all committed trajectories together.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Verification {
@@ -221,6 +238,10 @@ pub struct Summary {
     pub mission_duration: f64,
     pub agreed: bool,
     pub conflict_free: bool,
+    /// Tasks in two or more paths (empty in a valid plan); the table and
+    /// `problems[0]` name them.
+    #[serde(default)]
+    pub double_assigned: Vec<DoubleAssignment>,
     pub complete: bool,
     pub verification: Verification,
     pub separation: Option<Separation>,
@@ -401,7 +422,18 @@ pub fn summarize(
                     problems.push(format!("{label}: finished split, agents {u:?} unreachable"))
                 }
             }
+            Outcome::DuplicateId | Outcome::WrongMission => {
+                let why = result
+                    .and_then(|r| r.duplicate_id.clone().or_else(|| r.config_mismatch.clone()))
+                    .unwrap_or_default();
+                problems.push(format!("{label}: status {}: {why}", status.as_str()))
+            }
             other => problems.push(format!("{label}: status {}", other.as_str())),
+        }
+        if let Some(d) = result.and_then(|r| r.duplicate_id.as_ref()) {
+            if status != Outcome::DuplicateId {
+                problems.push(format!("{label}: {d}"));
+            }
         }
         if let Some(r) = result {
             alive.push(r);
@@ -440,8 +472,19 @@ pub fn summarize(
     }
 
     let all_present = alive.len() == survivors.len();
+    // An agent that stopped misconfigured holds no plan of this team.
+    alive.retain(|r| {
+        !matches!(
+            r.status,
+            AgentStatus::DuplicateId | AgentStatus::WrongMission
+        )
+    });
     let inv = check(scenario, &alive, &info.killed);
-    problems.extend(inv.problems.iter().cloned());
+    // A task in two paths heads the list: whatever else failed, the plan
+    // must not be read as valid.
+    let n_double = inv.double_assigned.len();
+    problems.splice(0..0, inv.problems[..n_double].iter().cloned());
+    problems.extend(inv.problems[n_double..].iter().cloned());
     notes.extend(inv.notes.iter().cloned());
     for (id, v) in &inv.per_agent {
         agents[*id].verification = Some(v.clone());
@@ -518,6 +561,14 @@ pub fn summarize(
         mission_duration,
         agreed,
         conflict_free: inv.conflict_free,
+        double_assigned: inv
+            .double_assigned
+            .iter()
+            .map(|(task, agents)| DoubleAssignment {
+                task: task.clone(),
+                agents: agents.clone(),
+            })
+            .collect(),
         complete: inv.complete,
         ok: problems.is_empty(),
         verification: inv.verification.clone(),

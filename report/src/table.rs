@@ -48,6 +48,25 @@ pub fn render(s: &Summary) -> String {
         s.seed,
         netem
     );
+    let agent_name = |id: usize| {
+        s.agents
+            .iter()
+            .find(|a| a.id == id)
+            .map_or(format!("agent {id}"), |a| format!("{id} {}", a.name))
+    };
+    // A task in two paths: say so before anything that looks like a plan.
+    for d in &s.double_assigned {
+        let _ = writeln!(
+            o,
+            "NOT A VALID PLAN: task `{}` is in the paths of {}",
+            d.task,
+            d.agents
+                .iter()
+                .map(|&a| agent_name(a))
+                .collect::<Vec<_>>()
+                .join(" and ")
+        );
+    }
     let _ = writeln!(o);
 
     // Agents.
@@ -122,10 +141,23 @@ pub fn render(s: &Summary) -> String {
         .max()
         .unwrap_or(4)
         .max(4);
+    let winner_of = |t: &crate::summary::TaskSummary| -> String {
+        match s.double_assigned.iter().find(|d| d.task == t.name) {
+            Some(d) => format!(
+                "CONFLICT: {}",
+                d.agents
+                    .iter()
+                    .map(|&a| agent_name(a))
+                    .collect::<Vec<_>>()
+                    .join(" + ")
+            ),
+            None => t.winner_name.clone().unwrap_or_else(|| "-".into()),
+        }
+    };
     let ww = s
         .tasks
         .iter()
-        .map(|t| t.winner_name.as_deref().map_or(1, |n| n.chars().count()))
+        .map(|t| winner_of(t).chars().count())
         .max()
         .unwrap_or(6)
         .max(6);
@@ -143,7 +175,7 @@ pub fn render(s: &Summary) -> String {
                 &format!("{}{}", t.name, if t.moving { " (moving)" } else { "" }),
                 tw
             ),
-            pad(t.winner_name.as_deref().unwrap_or("-"), ww),
+            pad(&winner_of(t), ww),
             pad(&t.arrival.map_or("-".into(), |a| format!("{a:.2}")), 9),
             t.bid.map_or("-".into(), |b| format!("{b:.3}"))
         );

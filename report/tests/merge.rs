@@ -159,6 +159,9 @@ fn result(s: &Scenario, id: usize, path: &[&str], winners: &[Option<usize>]) -> 
         agreed_after_s: Some(2.0 + id as f64 / 4.0),
         max_publish_gap_ms: 100.0 + id as f64,
         wall_time_s: 5.0,
+        incarnation: format!("1765000000000-{id:016x}"),
+        duplicate_id: None,
+        config_mismatch: None,
     }
 }
 
@@ -824,4 +827,123 @@ fn cli_errors_are_one_line_exit_2_and_failures_exit_1() {
     assert_eq!(ports.len(), 3);
     assert!(ports[0] != ports[1] && ports[1] != ports[2] && ports[0] != ports[2]);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Hidden split brain: both sides of a partition that never healed took
+/// T0, each with its own view. The report leads with the double
+/// assignment, names the task and both agents, shows no winner for it, and
+/// the CLI exits 1, from a crafted results folder.
+#[test]
+fn a_split_brain_plan_with_a_task_in_two_paths_fails_loudly() {
+    let s = scenario();
+    let mut a = result(&s, 0, &["T0"], &[Some(0), None, None]);
+    let mut b = result(&s, 1, &["T1", "T0"], &[Some(1), Some(1), Some(2)]);
+    let mut c = result(&s, 2, &["Mover"], &[Some(1), Some(1), Some(2)]);
+    a.status = AgentStatus::Split;
+    a.unreachable = vec![1, 2];
+    b.status = AgentStatus::Split;
+    b.unreachable = vec![0];
+    c.status = AgentStatus::Split;
+    c.unreachable = vec![0];
+    let rs = vec![a, b, c];
+    let sum = summarize(&s, &loaded(rs.clone()), &RunInfo::default());
+    assert!(!sum.ok && !sum.conflict_free);
+    assert_eq!(
+        sum.double_assigned,
+        vec![report::DoubleAssignment {
+            task: "T0".into(),
+            agents: vec![0, 1]
+        }]
+    );
+    let reason = sum.reason().expect("failed");
+    assert!(
+        reason.starts_with(
+            "conflict: `T0` in the paths of agents 0 and 1 (a0, a1): not a valid plan"
+        ),
+        "{reason}"
+    );
+    let table = report::render_table(&sum);
+    assert!(
+        table.contains("NOT A VALID PLAN: task `T0` is in the paths of 0 a0 and 1 a1"),
+        "{table}"
+    );
+    assert!(table.contains("CONFLICT: 0 a0 + 1 a1"), "{table}");
+
+    // The same through the CLI, from files on disk.
+    let dir = tmp("split-brain");
+    let cfg = dir.join("fixture.toml");
+    std::fs::write(&cfg, SCENARIO).unwrap();
+    let run = dir.join("run");
+    std::fs::create_dir_all(&run).unwrap();
+    for r in &rs {
+        std::fs::write(
+            run.join(format!("agent-{}.json", r.id)),
+            serde_json::to_vec(r).unwrap(),
+        )
+        .unwrap();
+    }
+    let (code, out, err) = cli(&[
+        "mission",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        run.to_str().unwrap(),
+        "--no-pictures",
+    ]);
+    assert_eq!(code, 1, "{out}{err}");
+    assert!(
+        err.contains("FAILED: conflict: `T0` in the paths of agents 0 and 1 (a0, a1)"),
+        "{err}"
+    );
+    assert!(out.contains("NOT A VALID PLAN"), "{out}");
+    assert!(!out.contains("RESULT: OK"), "{out}");
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(run.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(json["double_assigned"][0]["task"], "T0");
+    assert_eq!(json["ok"], false);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_task_in_three_paths_names_all_three() {
+    let s = scenario();
+    let w = [Some(0), Some(1), Some(2)];
+    let rs = vec![
+        result(&s, 0, &["T0"], &w),
+        result(&s, 1, &["T1", "T0"], &w),
+        result(&s, 2, &["T0"], &w),
+    ];
+    let sum = summarize(&s, &loaded(rs), &RunInfo::default());
+    assert_eq!(sum.double_assigned[0].agents, vec![0, 1, 2]);
+    assert!(
+        sum.problems[0].contains("agents 0, 1 and 2 (a0, a1, a2)"),
+        "{:?}",
+        sum.problems
+    );
+}
+
+#[test]
+fn a_second_process_with_an_agents_id_is_flagged() {
+    let s = scenario();
+    let mut rs = good(&s);
+    rs[1].duplicate_id = Some(
+        "a second process ran as agent 1 (incarnation 5-00ff, started later): it yields".into(),
+    );
+    let sum = summarize(&s, &loaded(rs.clone()), &RunInfo::default());
+    assert!(!sum.ok);
+    assert!(
+        sum.problems
+            .iter()
+            .any(|p| p.contains("agent 1 (a1): a second process ran as agent 1")),
+        "{:?}",
+        sum.problems
+    );
+    // The yielding process's own status, had its file been read.
+    rs[1].status = AgentStatus::DuplicateId;
+    let sum = summarize(&s, &loaded(rs), &RunInfo::default());
+    assert_eq!(sum.agents[1].status, Outcome::DuplicateId);
+    assert!(sum
+        .problems
+        .iter()
+        .any(|p| p.contains("status duplicate_id")));
 }
