@@ -84,6 +84,10 @@ pub struct NodeConfig {
     /// one heard, are tolerated before the node stops `WrongMission`.
     /// Default `split_after / 4`.
     pub mismatch_grace: Duration,
+    /// A gap this long between two inputs means the process itself was
+    /// away (SIGSTOP, a paused VM): peers had reason to write it off and
+    /// take its tasks. Default `split_after / 2`.
+    pub stall: Duration,
 }
 
 impl NodeConfig {
@@ -109,6 +113,7 @@ impl NodeConfig {
             incarnation: Incarnation::default(),
             takeover: split_after / 4,
             mismatch_grace: split_after / 4,
+            stall: split_after / 2,
         }
     }
 
@@ -124,8 +129,16 @@ impl NodeConfig {
                 self.n
             ));
         }
-        if self.split_after.is_zero() || self.takeover.is_zero() || self.mismatch_grace.is_zero() {
-            return Err("split_after, takeover and mismatch_grace must be positive".into());
+        if [
+            self.split_after,
+            self.takeover,
+            self.mismatch_grace,
+            self.stall,
+        ]
+        .iter()
+        .any(Duration::is_zero)
+        {
+            return Err("split_after, takeover, mismatch_grace and stall must be positive".into());
         }
         self.limits.validate()
     }
@@ -291,6 +304,12 @@ pub struct Node {
     heard_valid: bool,
     /// The first evidence of peers of another mission, and when.
     mismatch: Option<(Mismatch, Instant)>,
+    /// Longest gap between two inputs (see `NodeConfig::stall`).
+    longest_gap: Duration,
+    /// Back from a stall and no peer heard since.
+    away: bool,
+    /// Finished holding nothing because it was `away` (see [`Node::released`]).
+    released: bool,
 }
 
 impl Node {
@@ -324,6 +343,9 @@ impl Node {
             duplicate: None,
             heard_valid: false,
             mismatch: None,
+            longest_gap: Duration::ZERO,
+            away: false,
+            released: false,
             cbba,
             start,
             unix_start_ms,
@@ -367,7 +389,7 @@ impl Node {
         if self.finish.is_some() {
             return out;
         }
-        self.clock = self.clock.max(now);
+        self.note_gap(now);
         let publish = match event {
             Event::State { src, bytes } => self.on_state(src, &bytes, now, &mut out),
             Event::Alive { id, present } => self.on_liveliness(id, present, now, &mut out),
@@ -396,7 +418,7 @@ impl Node {
         if self.finish.is_some() {
             return out;
         }
-        self.clock = self.clock.max(now);
+        self.note_gap(now);
         if self.check_mismatch(now, &mut out) {
             return out;
         }
@@ -490,7 +512,33 @@ impl Node {
             .map(|t| (t - self.start).as_secs_f64())
     }
 
+    /// It gave up its tasks at the end: it had been away (a stall of at
+    /// least `stall`) and heard no peer after it, so its peers may well
+    /// have re-auctioned them (and finished); keeping them could put a
+    /// task in two paths.
+    pub fn released(&self) -> bool {
+        self.released
+    }
+    /// Longest gap between two inputs of the node.
+    pub fn longest_gap(&self) -> Duration {
+        self.longest_gap
+    }
+
     // ---- events -------------------------------------------------------
+
+    /// Advances the clock; a gap of `stall` or more means we were away.
+    fn note_gap(&mut self, now: Instant) {
+        let gap = now.saturating_duration_since(self.clock);
+        self.longest_gap = self.longest_gap.max(gap);
+        if gap >= self.cfg.stall {
+            warn!(
+                away_s = gap.as_secs_f64(),
+                "this process was away (suspended?): its tasks count as its own again only once a peer is heard"
+            );
+            self.away = true;
+        }
+        self.clock = self.clock.max(now);
+    }
 
     fn on_state(&mut self, src: usize, bytes: &[u8], now: Instant, out: &mut Vec<Action>) -> bool {
         let c = &self.cfg;
@@ -508,6 +556,10 @@ impl Node {
         }
         self.counters.received += 1;
         self.heard_valid = true;
+        if self.away {
+            info!(agent = src, "a peer heard after the stall");
+            self.away = false;
+        }
         if let Liveness::Vanished(at_ms) = self.liveness[src] {
             // Counters follow the sender's unix milliseconds, so a counter
             // above the vanishing time was sent after it: a new incarnation
@@ -840,11 +892,21 @@ impl Node {
                 .iter()
                 .all(|&k| self.finished.contains(&k) || self.view[k].done);
             if all_done || now - at >= self.cfg.linger {
-                let status = if self.unreachable.is_empty() {
+                let mut status = if self.unreachable.is_empty() {
                     AgentStatus::Done
                 } else {
                     AgentStatus::Split
                 };
+                if self.away {
+                    warn!(
+                        bundle = ?self.cbba.bundle(),
+                        "no peer heard since this process was away: giving up its tasks (status split)"
+                    );
+                    self.cbba.release_all();
+                    self.released = true;
+                    status = AgentStatus::Split;
+                    publish = false;
+                }
                 // One last message so peers see the final report.
                 if !publish {
                     out.push(self.publish());

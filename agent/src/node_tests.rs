@@ -928,3 +928,88 @@ fn another_missions_token_alone_stops_wrong_mission_a_team_member_only_counts() 
     run_to_end(&mut peers, now, Duration::from_secs(10));
     assert_eq!(peers[0].finish, Some(AgentStatus::Done));
 }
+
+// ---- an agent suspended past its peers' patience (issue 13) ------------
+
+/// Agent 2 holds a task, then is suspended (no input at all) while 0 and 1
+/// write it off, re-auction its task and finish; it comes back alone.
+fn suspended_then_back(t0: Instant) -> (Vec<Peer>, Instant) {
+    let (_s, mut peers) = three(t0);
+    let mut now = t0;
+    for _ in 0..3 {
+        now += ms(100);
+        exchange(&mut peers, now);
+    }
+    assert!(
+        !peers[2].node.cbba().bundle().is_empty(),
+        "agent 2 holds a task"
+    );
+    let (ab, _) = peers.split_at_mut(2);
+    let end = run_to_end(ab, now, Duration::from_secs(30));
+    for p in ab.iter() {
+        assert_eq!(p.finish, Some(AgentStatus::Split));
+        assert_eq!(p.node.unreachable(), vec![2]);
+    }
+    (peers, end + ms(500))
+}
+
+#[test]
+fn back_from_a_stall_and_alone_it_gives_up_its_tasks() {
+    let t0 = Instant::now();
+    let (mut peers, mut now) = suspended_then_back(t0);
+    // SIGCONT: its first input in ~10 s, then its links' tokens go.
+    peers[2].tick(now);
+    peers[2].alive(0, false, now);
+    peers[2].alive(1, false, now);
+    while peers[2].finish.is_none() {
+        now += ms(100);
+        assert!(now - t0 < Duration::from_secs(60), "no end");
+        if peers[2].build.is_some() {
+            peers[2].finish_build(now);
+        }
+        peers[2].tick(now);
+    }
+    let p = &peers[2];
+    assert_eq!(p.finish, Some(AgentStatus::Split));
+    assert!(p.node.released() && p.node.longest_gap() >= SPLIT / 2);
+    assert!(p.node.cbba().path().is_empty(), "holds nothing");
+    assert!(
+        p.last().cbba.z.iter().all(|&w| w != Some(2)),
+        "claims nothing"
+    );
+    let mut held = std::collections::BTreeMap::new();
+    for (i, p) in peers.iter().enumerate() {
+        for &j in p.node.cbba().path() {
+            assert!(held.insert(j, i).is_none(), "task {j} in two paths");
+        }
+    }
+    assert_eq!(held.len(), 3, "the survivors took every task");
+}
+
+#[test]
+fn back_from_a_stall_a_peer_heard_again_means_it_keeps_what_consensus_gives() {
+    let t0 = Instant::now();
+    let (_s, mut peers) = three(t0);
+    let mut now = t0;
+    for _ in 0..3 {
+        now += ms(100);
+        exchange(&mut peers, now);
+    }
+    // Agent 2 is away for 5 s while the others keep publishing.
+    for _ in 0..50 {
+        now += ms(100);
+        let (ab, _) = peers.split_at_mut(2);
+        exchange(ab, now);
+    }
+    let end = run_to_end(&mut peers, now, Duration::from_secs(30));
+    assert!(end > now);
+    assert!(!peers[2].node.released(), "heard its peers after the stall");
+    assert!(peers[2].node.longest_gap() >= ms(5000));
+    let mut held = std::collections::BTreeMap::new();
+    for (i, p) in peers.iter().enumerate() {
+        assert_eq!(p.finish, Some(AgentStatus::Done), "agent {i}");
+        for &j in p.node.cbba().path() {
+            assert!(held.insert(j, i).is_none(), "task {j} in two paths");
+        }
+    }
+}

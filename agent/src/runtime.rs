@@ -403,6 +403,8 @@ fn result(
         max_publish_gap_ms: max_gap.as_secs_f64() * 1e3,
         wall_time_s: start.elapsed().as_secs_f64(),
         incarnation: node.incarnation().to_string(),
+        longest_stall_s: node.longest_gap().as_secs_f64(),
+        released_after_stall: node.released(),
         duplicate_id: node
             .duplicate()
             .map(|d| duplicate_text(cfg.id, node.incarnation(), d)),

@@ -494,6 +494,24 @@ impl CbbaAgent {
         changed
     }
 
+    /// Gives up everything this agent holds: bundle, path and its own
+    /// winning bids (an agent that was away so long its peers must have
+    /// re-auctioned its tasks, and cannot confirm with any of them).
+    /// Returns whether (y, z) changed.
+    pub fn release_all(&mut self) -> bool {
+        let me = Some(self.cfg.id);
+        let mut changed = false;
+        for j in 0..self.n_tasks() {
+            if self.z[j] == me {
+                (self.y[j], self.z[j]) = (0.0, None);
+                changed = true;
+            }
+        }
+        self.bundle.clear();
+        self.path.clear();
+        changed
+    }
+
     /// Agent `k` is back: its messages count again.
     pub fn mark_alive(&mut self, k: usize) {
         if k < self.cfg.n_agents {

@@ -96,6 +96,21 @@ fn release_without_outbid_changes_nothing() {
 }
 
 #[test]
+fn release_all_gives_up_everything_held_and_only_that() {
+    let mut a = agent(1, 3, &vec![task("a", 1.0, 1.0); 4], 4, true);
+    a.force(
+        &[3, 1],
+        &[2.0, 5.0, 0.0, 9.0],
+        &[Some(0), Some(1), None, Some(1)],
+    );
+    assert!(a.release_all());
+    assert!(a.bundle().is_empty() && a.path().is_empty());
+    assert_eq!(a.z(), &[Some(0), None, None, None], "others' wins kept");
+    assert_eq!(a.y(), &[2.0, 0.0, 0.0, 0.0]);
+    assert!(!a.release_all(), "nothing left to give up");
+}
+
+#[test]
 fn greedy_insertion_marginal_scores_and_best_index() {
     // Agent at 0, v = 10, time cost only. Tasks at 100 and 50 (rewards 100).
     let tasks = [task("far", 100.0, 100.0), task("near", 50.0, 100.0)];

@@ -421,6 +421,12 @@ pub fn summarize(
                 } else {
                     problems.push(format!("{label}: finished split, agents {u:?} unreachable"))
                 }
+                if result.is_some_and(|r| r.released_after_stall) {
+                    notes.push(format!(
+                        "{label}: was suspended for {:.1} s and heard no peer after: it gave up its tasks",
+                        result.map_or(0.0, |r| r.longest_stall_s)
+                    ));
+                }
             }
             Outcome::DuplicateId | Outcome::WrongMission => {
                 let why = result

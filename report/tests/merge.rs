@@ -162,6 +162,8 @@ fn result(s: &Scenario, id: usize, path: &[&str], winners: &[Option<usize>]) -> 
         incarnation: format!("1765000000000-{id:016x}"),
         duplicate_id: None,
         config_mismatch: None,
+        longest_stall_s: 0.1,
+        released_after_stall: false,
     }
 }
 

@@ -198,4 +198,13 @@ pub struct AgentResult {
     /// Why this agent stopped with status `wrong_mission`, in words.
     #[serde(default)]
     pub config_mismatch: Option<String>,
+    /// Longest gap between two inputs of its loop (s): the loop never waits
+    /// on planning, so a large value means the process was suspended.
+    #[serde(default)]
+    pub longest_stall_s: f64,
+    /// Back from such a stall it heard no peer again, so it gave up its
+    /// tasks at the end (its peers may have re-auctioned them): empty
+    /// path, status `split`.
+    #[serde(default)]
+    pub released_after_stall: bool,
 }
