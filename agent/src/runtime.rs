@@ -302,13 +302,16 @@ impl Driver<'_> {
         status: AgentStatus,
         reports: &mut mpsc::UnboundedReceiver<Report>,
     ) -> Option<Commit> {
+        if matches!(status, AgentStatus::DuplicateId | AgentStatus::WrongMission) {
+            // Not this process's plan to report.
+            return None;
+        }
         let cbba = node.cbba();
         let current = |c: &Commit| c.bundle == cbba.bundle() && c.path == cbba.path();
         if self.last_commit.as_ref().is_some_and(current) {
             return self.last_commit.take();
         }
         let wait = match status {
-            // Not this process's plan to report.
             AgentStatus::DuplicateId | AgentStatus::WrongMission => return None,
             AgentStatus::Done | AgentStatus::Split => Duration::from_secs(30),
             // A build still runs there: its next answer would be late.

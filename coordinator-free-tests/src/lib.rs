@@ -367,6 +367,11 @@ impl AgentProcess {
         self.status.is_none() && matches!(self.child.try_wait(), Ok(None))
     }
 
+    /// Its OS process id.
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
     /// What it printed on stderr so far.
     pub fn stderr(&self) -> String {
         std::fs::read_to_string(&self.stderr).unwrap_or_default()
@@ -474,23 +479,28 @@ impl Mission {
         self.spawn_with(id, &extra)
     }
 
-    /// Spawns agent `id` with `extra` instead of [`Mission::extra_args`].
-    pub fn spawn_with(&mut self, id: usize, extra: &[String]) -> Result<()> {
-        let bin = agent_binary()?;
-        self.spawns[id] += 1;
-        let err = self
-            .out
-            .join(format!("agent-{id}.stderr.{}", self.spawns[id]));
-        let file = std::fs::File::create(&err).map_err(io(&err))?;
-        let mut cmd = Command::new(bin);
+    /// The `cbba-agent` command line of agent `id` with `config`, writing
+    /// to `out` and stderr to `err`, listening on `listen` and connecting to
+    /// every agent of the mission but `id`.
+    fn command(
+        &self,
+        config: &Path,
+        id: usize,
+        out: &Path,
+        listen: &str,
+        err: &Path,
+        extra: &[String],
+    ) -> Result<Command> {
+        let file = std::fs::File::create(err).map_err(io(err))?;
+        let mut cmd = Command::new(agent_binary()?);
         cmd.arg("--config")
-            .arg(&self.config)
+            .arg(config)
             .arg("--id")
             .arg(id.to_string())
             .arg("--out")
-            .arg(&self.out)
+            .arg(out)
             .arg("--listen")
-            .arg(self.endpoint(id))
+            .arg(listen)
             .arg("--timeout")
             .arg(format!("{}", self.agent_timeout));
         for j in (0..self.n()).filter(|&j| j != id) {
@@ -501,6 +511,36 @@ impl Mission {
             .stdin(Stdio::null())
             .stdout(Stdio::null())
             .stderr(file);
+        Ok(cmd)
+    }
+
+    /// Spawns one more `cbba-agent` beside the mission's agents, not
+    /// counted as one of them: `--id id` with `config`, its own free
+    /// listen port, connecting to every agent of the mission but `id`,
+    /// writing to `out` (a second process with an agent's id, an agent of
+    /// another mission). Killed when the returned process is dropped.
+    pub fn spawn_extra(&self, config: &Path, id: usize, out: &Path) -> Result<AgentProcess> {
+        let port = free_ports(1)?[0];
+        let err = self.out.join(format!("extra-{id}-{port}.stderr"));
+        let listen = format!("tcp/127.0.0.1:{port}");
+        let mut cmd = self.command(config, id, out, &listen, &err, &self.extra_args)?;
+        let child = cmd.spawn().map_err(io(Path::new("cbba-agent")))?;
+        Ok(AgentProcess {
+            id,
+            child,
+            status: None,
+            stderr: err,
+            spawned: Instant::now(),
+        })
+    }
+
+    /// Spawns agent `id` with `extra` instead of [`Mission::extra_args`].
+    pub fn spawn_with(&mut self, id: usize, extra: &[String]) -> Result<()> {
+        self.spawns[id] += 1;
+        let err = self
+            .out
+            .join(format!("agent-{id}.stderr.{}", self.spawns[id]));
+        let mut cmd = self.command(&self.config, id, &self.out, &self.endpoint(id), &err, extra)?;
         // A previous result of this id (before a restart) must not be read as the new one.
         let res = self.out.join(format!("agent-{id}.json"));
         if self.spawns[id] > 1 && res.exists() {
@@ -600,17 +640,22 @@ impl Mission {
 
     /// Sends SIGTERM to agent `id` (a graceful stop).
     pub fn terminate(&mut self, id: usize) -> Result<()> {
+        self.signal(id, "TERM")
+    }
+
+    /// Sends signal `sig` (`TERM`, `STOP`, `CONT`, ...) to agent `id`.
+    pub fn signal(&mut self, id: usize, sig: &str) -> Result<()> {
         let Some(pid) = self.pid(id) else {
             return Ok(());
         };
         let status = Command::new("kill")
-            .arg("-TERM")
+            .arg(format!("-{sig}"))
             .arg(pid.to_string())
             .status()
             .map_err(io(Path::new("kill")))?;
         if !status.success() {
             return Err(HarnessError::Io {
-                path: PathBuf::from(format!("kill -TERM {pid}")),
+                path: PathBuf::from(format!("kill -{sig} {pid}")),
                 source: std::io::Error::other(format!("{status}")),
             });
         }
@@ -656,5 +701,32 @@ pub fn read_result(path: &Path) -> Result<AgentResult> {
     cbba_results::read_result(path).map_err(|e| HarnessError::Result {
         path: path.to_path_buf(),
         message: e.to_string(),
+    })
+}
+
+/// Resident memory of a process, from `/proc/<pid>/status`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Memory {
+    /// `VmRSS`: resident now (KiB).
+    pub rss_kib: u64,
+    /// `VmHWM`: the largest resident size so far (KiB).
+    pub hwm_kib: u64,
+}
+
+/// The memory of process `pid`; `None` once it is gone (or off Linux).
+pub fn memory(pid: u32) -> Option<Memory> {
+    let text = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let field = |name: &str| -> Option<u64> {
+        let line = text.lines().find(|l| l.starts_with(name))?;
+        line[name.len()..]
+            .trim()
+            .trim_end_matches("kB")
+            .trim()
+            .parse()
+            .ok()
+    };
+    Some(Memory {
+        rss_kib: field("VmRSS:")?,
+        hwm_kib: field("VmHWM:")?,
     })
 }

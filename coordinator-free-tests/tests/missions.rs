@@ -9,8 +9,10 @@ mod missions {
     pub mod common;
     pub mod crash;
     pub mod faults;
+    pub mod flood;
     pub mod forgery;
     pub mod harness;
+    pub mod identity;
     pub mod paper;
     pub mod partition;
     pub mod rogue;

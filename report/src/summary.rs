@@ -345,11 +345,42 @@ pub fn read_agent_file(scenario: &Scenario, dir: &Path, id: usize) -> AgentFile 
 }
 
 /// Reads every agent's result file from `dir` and summarises the run.
+/// A result a second process with an agent's id left when it yielded
+/// (`agent-<id>.duplicate-<nonce>.json`) is a problem too: the older
+/// process may never have heard it.
 pub fn summarize_dir(scenario: &Scenario, dir: &Path, info: &RunInfo) -> crate::Result<Summary> {
     let files: Vec<AgentFile> = (0..scenario.agents.len())
         .map(|id| read_agent_file(scenario, dir, id))
         .collect();
-    summarize(scenario, &files, info)
+    let mut summary = summarize(scenario, &files, info)?;
+    for (id, name) in duplicate_files(dir) {
+        let label = scenario.agents.get(id).map_or(format!("agent {id}"), |a| {
+            format!("agent {id} ({})", a.name)
+        });
+        summary.problems.push(format!(
+            "{label}: a second process with its id ran and yielded ({name})"
+        ));
+        summary.ok = false;
+    }
+    Ok(summary)
+}
+
+/// (agent id, file name) of every `agent-<id>.duplicate-*.json` in `dir`, sorted.
+fn duplicate_files(dir: &Path) -> Vec<(usize, String)> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    let mut found: Vec<(usize, String)> = entries
+        .flatten()
+        .filter_map(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let (id, rest) = name.strip_prefix("agent-")?.split_once(".duplicate-")?;
+            rest.ends_with(".json").then_some(())?;
+            Some((id.parse().ok()?, name))
+        })
+        .collect();
+    found.sort();
+    found
 }
 
 /// The merge: `files[id]` is agent `id`'s file.

@@ -940,6 +940,33 @@ fn a_second_process_with_an_agents_id_is_flagged() {
         "{:?}",
         sum.problems
     );
+    // The younger process's file beside the older's: flagged from the folder.
+    let dir = tmp("duplicate");
+    for r in good(&s) {
+        std::fs::write(
+            dir.join(format!("agent-{}.json", r.id)),
+            serde_json::to_vec(&r).unwrap(),
+        )
+        .unwrap();
+    }
+    let ok = report::summarize_dir(&s, &dir, &RunInfo::default()).unwrap();
+    assert!(ok.ok, "{:?}", ok.problems);
+    let mut d = good(&s)[2].clone();
+    d.status = AgentStatus::DuplicateId;
+    std::fs::write(
+        dir.join("agent-2.duplicate-00000000000000ff.json"),
+        serde_json::to_vec(&d).unwrap(),
+    )
+    .unwrap();
+    let sum = report::summarize_dir(&s, &dir, &RunInfo::default()).unwrap();
+    assert!(!sum.ok);
+    assert!(
+        sum.problems.iter().any(|p| p
+            == "agent 2 (a2): a second process with its id ran and yielded (agent-2.duplicate-00000000000000ff.json)"),
+        "{:?}",
+        sum.problems
+    );
+    let _ = std::fs::remove_dir_all(&dir);
     // The yielding process's own status, had its file been read.
     rs[1].status = AgentStatus::DuplicateId;
     let sum = summarize(&s, &loaded(rs), &RunInfo::default());

@@ -3,7 +3,7 @@
 use agent::AgentResult;
 pub use coordinator_free_tests::*;
 use std::path::Path;
-use std::time::Duration;
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 /// Hard limit for one mission's processes (they also get `--timeout`).
 pub const LIMIT: Duration = Duration::from_secs(90);
@@ -66,4 +66,23 @@ pub fn wait_first_bundle(m: &Mission, obs: &Observer, id: usize) -> Vec<String> 
     held.iter()
         .map(|&j| m.scenario.tasks[j].name.clone())
         .collect()
+}
+
+/// Spawns every agent and waits (10 s at most) until each was heard on
+/// the wire; returns the observer that heard them.
+pub fn spawn_all_heard(m: &mut Mission) -> anyhow::Result<Observer> {
+    m.spawn_all()?;
+    let obs = m.observer()?;
+    assert!(
+        obs.wait_until(Duration::from_secs(10), |l| l.iter().all(Option::is_some)),
+        "not every agent was heard on the wire within 10 s"
+    );
+    Ok(obs)
+}
+
+/// The unix clock (ms), as agents count.
+pub fn unix_ms() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_millis() as u64)
 }

@@ -8,13 +8,7 @@
 
 use super::common::*;
 use agent::{InputLimits, Keys, StateMessage, DEFAULT_CLOCK_SLACK_MS};
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
-
-fn unix_ms() -> u64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0, |d| d.as_millis() as u64)
-}
+use std::time::{Duration, Instant};
 
 /// The three forgeries of agent 0's real message `real`.
 fn forgeries(real: &StateMessage, max_bid: f64) -> Vec<StateMessage> {
@@ -44,12 +38,7 @@ fn forged_counters_and_bids_on_an_agents_key_are_rejected_and_change_nothing() -
 
     let mut m = Mission::start("forgery", &fixture("rogue.toml"))?;
     let max_bid = InputLimits::from_scenario(&m.scenario).max_bid;
-    m.spawn_all()?;
-    let obs = m.observer()?;
-    assert!(
-        obs.wait_until(Duration::from_secs(10), |l| l.iter().all(Option::is_some)),
-        "not every agent was heard on the wire within 10 s"
-    );
+    let obs = spawn_all_heard(&mut m)?;
     let real = obs.latest(0).expect("agent 0 heard");
     drop(obs);
     let endpoints: Vec<String> = (0..m.n()).map(|i| m.endpoint(i)).collect();
