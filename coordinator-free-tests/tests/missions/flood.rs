@@ -156,13 +156,14 @@ fn a_flood_and_oversized_payloads_leave_memory_bounded_and_the_team_done() -> an
     );
     assert_team(&m.scenario, &r, true);
     // Bounded: the flood pushed ~5000 small and ~60 MiB of oversized
-    // payloads at every agent; buffering them would show here.
-    let bound_kib = base.rss.iter().copied().max().unwrap_or(0) + 48 * 1024;
+    // payloads at every agent; buffering them would show here. (15 Dec
+    // 2026: 18.1 MiB peak undisturbed, 19.1 MiB under the flood.)
+    let bound_kib = base.rss.iter().copied().max().unwrap_or(0) + 16 * 1024;
     for i in 0..n {
         let peak = during.rss[i].max(after.rss[i]).max(after.hwm[i]);
         assert!(
             peak <= bound_kib,
-            "agent {i}: {peak} KiB resident under the flood, bound {bound_kib} KiB (undisturbed peak + 48 MiB)"
+            "agent {i}: {peak} KiB resident under the flood, bound {bound_kib} KiB (undisturbed peak + 16 MiB)"
         );
     }
     for a in &r {
