@@ -18,8 +18,9 @@
 //! times it was bid with are the ones committed.
 //!
 //! Wire: key expressions `cbba/<mission>/state/<id>`, `.../plan/<id>`,
-//! liveliness `.../alive/<id>`; state messages are bincode 2 of
-//! [`StateMessage`] (version, mission hash, CBBA message, digest, gossip),
+//! liveliness `.../alive/<id>` (agents watch `cbba/*/alive/*`, every
+//! mission's); state messages are bincode 2 of [`StateMessage`] (version,
+//! mission hash and name, incarnation, CBBA message, digest, gossip),
 //! size-limited and validated; rejects are counted, never fatal.
 //!
 //! The committed plan is published once, as JSON of `Vec<LegResult>`, on
@@ -27,7 +28,10 @@
 //! `<out>/agent-<id>.json` ([`AgentResult`]); logs go to
 //! `<out>/agent-<id>.log` (`RUST_LOG`, default `info,zenoh=warn`).
 //! Exit codes of `cbba-agent`: 0 done or split, 1 environment (zenoh,
-//! files), 2 bad arguments or config, 3 timeout, 130 interrupted.
+//! files), 2 bad arguments or config (also found at run time: status
+//! `wrong_mission`, peers of another mission or scenario only; status
+//! `duplicate_id`, an older process has this id), 3 timeout, 130
+//! interrupted.
 //!
 //! Netem: the scenario's `[netem]` table is the default of every link and
 //! `--netem SPEC` overrides it field by field (partitions always come from

@@ -10,8 +10,17 @@
 //! Built(agent)     → adopt (replaying what arrived meanwhile) → Publish
 //! Alive(k, false)  → finished | dead (re-auction) | unreachable
 //! Alive(k, true)   → restarted peer rejoins
-//! tick             → unreachable after split_after of silence; converged; done; linger → Finish
+//! OwnKey(msg)      → replay: dropped | a second process with our id: the younger → Finish(DuplicateId)
+//! ForeignAlive     → evidence of another mission (as a message with another digest)
+//! tick             → WrongMission if only other missions heard for mismatch_grace;
+//!                    unreachable after split_after of silence; converged; done; linger → Finish
+//!                    (back from a stall of `stall` and no peer heard since: release all, Split)
 //! ```
+//!
+//! **Identity** (docs/DESIGN.md §6): every message carries the sender's
+//! incarnation; of a peer's incarnations the node follows the first heard
+//! and counts and drops the others' messages until the followed one's
+//! token went or it has been silent for `takeover`.
 //!
 //! **Builds run elsewhere.** A [`Action::Build`] carries a copy of the CBBA
 //! state; the driver plans on it in a worker and hands the result back as
@@ -306,8 +315,12 @@ pub struct Node {
     mismatch: Option<(Mismatch, Instant)>,
     /// Longest gap between two inputs (see `NodeConfig::stall`).
     longest_gap: Duration,
-    /// Back from a stall and no peer heard since.
+    /// Back from a stall and no message sent after it heard from a peer.
     away: bool,
+    /// Our unix time (ms) when we came back from the last stall: a peer's
+    /// message counted above it was sent after (counters follow the clock);
+    /// what waited in the sockets meanwhile is older.
+    away_since_ms: u64,
     /// Finished holding nothing because it was `away` (see [`Node::released`]).
     released: bool,
 }
@@ -345,6 +358,7 @@ impl Node {
             mismatch: None,
             longest_gap: Duration::ZERO,
             away: false,
+            away_since_ms: 0,
             released: false,
             cbba,
             start,
@@ -536,6 +550,7 @@ impl Node {
                 "this process was away (suspended?): its tasks count as its own again only once a peer is heard"
             );
             self.away = true;
+            self.away_since_ms = self.unix_ms(now);
         }
         self.clock = self.clock.max(now);
     }
@@ -556,8 +571,11 @@ impl Node {
         }
         self.counters.received += 1;
         self.heard_valid = true;
-        if self.away {
-            info!(agent = src, "a peer heard after the stall");
+        if self.away && msg.cbba.counter > self.away_since_ms {
+            info!(
+                agent = src,
+                "a peer heard, in a message sent after the stall"
+            );
             self.away = false;
         }
         if let Liveness::Vanished(at_ms) = self.liveness[src] {
@@ -781,7 +799,15 @@ impl Node {
         }
         let unheard =
             self.view[k].counter == 0 || now - self.advanced[k] >= self.cfg.split_after / 2;
-        if unheard {
+        if self.away {
+            // Our links expired while we were away: it may have finished
+            // (with our tasks) or died; we cannot tell.
+            warn!(
+                agent = k,
+                "liveliness gone while this process was away: unreachable"
+            );
+            self.unreachable.insert(k);
+        } else if unheard {
             // The other side of a partition giving up on us: it was
             // unreachable long before its token went.
             warn!(agent = k, "liveliness gone while unheard: unreachable");

@@ -957,8 +957,17 @@ fn suspended_then_back(t0: Instant) -> (Vec<Peer>, Instant) {
 fn back_from_a_stall_and_alone_it_gives_up_its_tasks() {
     let t0 = Instant::now();
     let (mut peers, mut now) = suspended_then_back(t0);
-    // SIGCONT: its first input in ~10 s, then its links' tokens go.
+    // SIGCONT: its first input in ~10 s; what its peers sent before they
+    // finished waited in the sockets; then its links' tokens go.
     peers[2].tick(now);
+    let waited: Vec<StateMessage> = peers[..2].iter().map(|p| p.last().clone()).collect();
+    for m in &waited {
+        peers[2].hear(m, now);
+    }
+    assert!(
+        peers[2].node.counters().received >= 2,
+        "heard, but not after the stall"
+    );
     peers[2].alive(0, false, now);
     peers[2].alive(1, false, now);
     while peers[2].finish.is_none() {
