@@ -45,7 +45,11 @@
 //! duplication 0.2, Gilbert-Elliott bursts, a small ST-GCS world under loss,
 //! a partition that heals and one that never does (status `split`), SIGKILL
 //! mid-auction with and without a restart, a late joiner, a rogue zenoh
-//! publisher, two runs for determinism, 20 bad-config/bad-argument cases
+//! publisher, issue 13's forgeries, a 5 s flood at 1000/s with payloads
+//! above 1 MiB (memory from `/proc/<pid>/status`), an agent SIGSTOPped
+//! past the zenoh lease, a second process with a running agent's id, an
+//! agent with another mission's or scenario's config, two runs for
+//! determinism, 20 bad-config/bad-argument cases
 //! (exit 2, message naming the field), and a generated city whose first
 //! bundles take seconds: nobody unreachable with `--split-after` below
 //! them, `--timeout` and SIGTERM honoured mid-solve. Measured on the
