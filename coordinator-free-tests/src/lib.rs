@@ -560,7 +560,8 @@ impl Mission {
     pub fn spawn_extra(&self, config: &Path, id: usize, out: &Path) -> Result<AgentProcess> {
         let port = free_ports(1)?[0];
         let err = self.out.join(format!("extra-{id}-{port}.stderr"));
-        let listen = format!("tcp/127.0.0.1:{port}");
+        let scheme = if self.insecure { "tcp" } else { "tls" };
+        let listen = format!("{scheme}/127.0.0.1:{port}");
         let mut cmd = self.command(config, id, out, &listen, &err, &self.extra_args)?;
         let child = cmd.spawn().map_err(io(Path::new("cbba-agent")))?;
         Ok(AgentProcess {

@@ -67,7 +67,11 @@ fn flood_variants(real: &StateMessage, max_bid: f64) -> Vec<Vec<u8>> {
 #[test]
 fn a_flood_and_oversized_payloads_leave_memory_bounded_and_the_team_done() -> anyhow::Result<()> {
     // Undisturbed baseline, sampled the same way.
+    // Plain TCP (`--insecure`) for both runs: the flood must reach the
+    // agents (over mTLS a client without a mission key gets no link at all,
+    // tests/missions/tls.rs), so their own input limits are what is tested.
     let mut b = Mission::start("flood-baseline", &fixture("flood.toml"))?;
+    b.insecure = true;
     b.spawn_all()?;
     let mut base = Peaks::new(b.n());
     sample_until_exit(&mut b, &mut base, LIMIT);
@@ -79,6 +83,7 @@ fn a_flood_and_oversized_payloads_leave_memory_bounded_and_the_team_done() -> an
     drop(b);
 
     let mut m = Mission::start("flood", &fixture("flood.toml"))?;
+    m.insecure = true;
     let n = m.n();
     let max_bid = InputLimits::from_scenario(&m.scenario).max_bid;
     let obs = spawn_all_heard(&mut m)?;

@@ -7,9 +7,11 @@ use super::common::*;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-/// Starts the rogue.toml team and waits until every agent is on the wire.
-fn team(name: &str) -> anyhow::Result<Mission> {
+/// Starts the rogue.toml team (over mTLS unless `insecure`) and waits
+/// until every agent is on the wire.
+fn team(name: &str, insecure: bool) -> anyhow::Result<Mission> {
     let mut m = Mission::start(name, &fixture("rogue.toml"))?;
+    m.insecure = insecure;
     drop(spawn_all_heard(&mut m)?);
     Ok(m)
 }
@@ -38,7 +40,9 @@ fn edited_config(dir: &Path, name: &str, edit: impl Fn(String) -> String) -> Pat
 
 #[test]
 fn a_second_process_with_a_running_agents_id_yields_with_exit_2() -> anyhow::Result<()> {
-    let mut m = team("duplicate-id")?;
+    // Over mTLS: the second process holds agent 1's own key, so access
+    // control lets it in; the payload's incarnation gives it away.
+    let mut m = team("duplicate-id", false)?;
     let t = Instant::now();
     // Same config, same id, same output folder.
     let out = m.out.clone();
@@ -101,10 +105,11 @@ fn a_second_process_with_a_running_agents_id_yields_with_exit_2() -> anyhow::Res
 /// the team; asserts exit 2 with the message, and the team still done.
 fn wrong_config(
     name: &str,
+    insecure: bool,
     edit: impl Fn(String) -> String,
     expect: &[&str],
 ) -> anyhow::Result<()> {
-    let mut m = team(name)?;
+    let mut m = team(name, insecure)?;
     let config = edited_config(&m.out, "other.toml", edit);
     let out = m.out.join("other");
     let t = Instant::now();
@@ -132,8 +137,11 @@ fn wrong_config(
 
 #[test]
 fn an_agent_with_another_missions_config_exits_2_naming_both() -> anyhow::Result<()> {
+    // Over plain TCP the run-time check finds it (over mTLS the mission's
+    // keys do not fit the other config: the next test).
     wrong_config(
         "wrong-mission",
+        true,
         |t| t.replace("name = \"cfst-rogue\"", "name = \"cfst-other\""),
         &[
             "runs mission `cfst-rogue`",
@@ -142,10 +150,31 @@ fn an_agent_with_another_missions_config_exits_2_naming_both() -> anyhow::Result
     )
 }
 
+/// Over mTLS, another mission's config with this mission's keys is refused
+/// at start: the certificate names the other mission.
+#[test]
+fn another_missions_config_with_this_missions_keys_exits_2_naming_both() -> anyhow::Result<()> {
+    let m = Mission::start("wrong-mission-tls", &fixture("rogue.toml"))?;
+    let config = edited_config(&m.out, "other.toml", |t| {
+        t.replace("name = \"cfst-rogue\"", "name = \"cfst-other\"")
+    });
+    let mut p = m.spawn_extra(&config, 1, &m.out.join("other"))?;
+    let status = p.wait_until(Instant::now() + Duration::from_secs(20))?;
+    let err = p.stderr();
+    assert_eq!(status.code(), Some(2), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
+    for e in ["cbba-cfst-rogue-agent-1", "cbba-cfst-other-agent-1"] {
+        assert!(err.contains(e), "`{e}` not in: {err}");
+    }
+    Ok(())
+}
+
 #[test]
 fn an_agent_with_another_version_of_the_scenario_exits_2_naming_digests() -> anyhow::Result<()> {
+    // Same mission name, so the mission's keys fit: found over mTLS.
     wrong_config(
         "wrong-scenario",
+        false,
         |t| t.replacen("reward = 100.0", "reward = 90.0", 1),
         &[
             "runs mission `cfst-rogue` (scenario digest",
