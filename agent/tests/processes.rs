@@ -316,80 +316,36 @@ fn two_processes_agree_and_count_hostile_messages() {
 fn bad_arguments_exit_2_with_one_line() {
     let dir = temp_dir("args");
     let config = write_scenario(&dir, "args");
+    // `--config F` then the rest.
+    let args = |config: &Path, rest: &[&str]| -> Vec<String> {
+        let mut v = vec!["--config".to_string(), config.display().to_string()];
+        v.extend(rest.iter().map(|s| s.to_string()));
+        v
+    };
     let cases: Vec<(Vec<String>, &str)> = vec![
         (
-            vec![
-                "--config".into(),
-                dir.join("missing.toml").display().to_string(),
-                "--id".into(),
-                "0".into(),
-            ],
+            args(&dir.join("missing.toml"), &["--id", "0"]),
             "cannot read",
         ),
+        (args(&config, &["--id", "5"]), "--id 5"),
         (
-            vec![
-                "--config".into(),
-                config.display().to_string(),
-                "--id".into(),
-                "5".into(),
-            ],
-            "--id 5",
-        ),
-        (
-            vec![
-                "--config".into(),
-                config.display().to_string(),
-                "--id".into(),
-                "0".into(),
-                "--insecure".into(),
-                "--netem".into(),
-                "loss=3".into(),
-            ],
+            args(&config, &["--id", "0", "--insecure", "--netem", "loss=3"]),
             "loss=3",
         ),
         (
-            vec![
-                "--config".into(),
-                config.display().to_string(),
-                "--id".into(),
-                "0".into(),
-                "--insecure".into(),
-                "--listen".into(),
-                "nowhere".into(),
-            ],
+            args(&config, &["--id", "0", "--insecure", "--listen", "nowhere"]),
             "--listen",
         ),
         (
-            vec![
-                "--config".into(),
-                config.display().to_string(),
-                "--id".into(),
-                "0".into(),
-                "--insecure".into(),
-                "--timeout".into(),
-                "0".into(),
-            ],
+            args(&config, &["--id", "0", "--insecure", "--timeout", "0"]),
             "--timeout",
         ),
+        (args(&config, &["--id", "0"]), "--keys: missing"),
         (
-            vec![
-                "--config".into(),
-                config.display().to_string(),
-                "--id".into(),
-                "0".into(),
-            ],
-            "--keys: missing",
-        ),
-        (
-            vec![
-                "--config".into(),
-                config.display().to_string(),
-                "--id".into(),
-                "0".into(),
-                "--insecure".into(),
-                "--listen".into(),
-                "tls/127.0.0.1:9000".into(),
-            ],
+            args(
+                &config,
+                &["--id", "0", "--insecure", "--listen", "tls/127.0.0.1:9000"],
+            ),
             "with --insecure every endpoint is tcp/",
         ),
     ];

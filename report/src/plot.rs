@@ -96,6 +96,51 @@ where
         .map_err(|x| x.to_string())
 }
 
+/// Semi-transparent dots, one per run (sweep and scale plots).
+pub(crate) fn dots<'a, DB, CT>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    points: Vec<(f64, f64)>,
+    colour: RGBColor,
+) -> std::result::Result<(), String>
+where
+    DB: DrawingBackend + 'a,
+    CT: CoordTranslate<From = (f64, f64)>,
+{
+    chart
+        .draw_series(
+            points
+                .into_iter()
+                .map(|p| Circle::new(p, 3, colour.mix(0.6).filled())),
+        )
+        .map(|_| ())
+        .map_err(|x| x.to_string())
+}
+
+/// Red crosses for failed runs, with a legend entry (nothing if none).
+pub(crate) fn failures<'a, DB, CT>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    points: Vec<(f64, f64)>,
+    label: &str,
+) -> std::result::Result<(), String>
+where
+    DB: DrawingBackend + 'a,
+    CT: CoordTranslate<From = (f64, f64)>,
+{
+    if points.is_empty() {
+        return Ok(());
+    }
+    chart
+        .draw_series(
+            points
+                .into_iter()
+                .map(|p| Cross::new(p, 6, RED.stroke_width(2))),
+        )
+        .map_err(|x| x.to_string())?
+        .label(label)
+        .legend(|(x, y)| Cross::new((x + 10, y), 5, RED.stroke_width(2)));
+    Ok(())
+}
+
 const AXIS: [&str; 3] = ["x (m)", "y (m)", "z (m)"];
 
 /// Size in pixels with the aspect of the two ranges (clamped).

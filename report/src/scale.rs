@@ -556,29 +556,14 @@ pub fn plot(runs: &[ScaleRun], path: &Path, title: &str) -> Result<()> {
             .filter(|r| r.agents > 0)
             .filter_map(|r| pick_run(r).map(|v| (size(r.agents, r.tasks), v.max(t_lo))))
             .collect();
-        chart
-            .draw_series(
-                dots.into_iter()
-                    .map(|p| Circle::new(p, 3, colour.mix(0.6).filled())),
-            )
-            .map_err(|x| e(x.to_string()))?;
+        crate::plot::dots(&mut chart, dots, colour).map_err(e)?;
     }
     let failed: Vec<(f64, f64)> = runs
         .iter()
         .filter(|r| !r.ok && r.agents > 0)
         .map(|r| (size(r.agents, r.tasks), r.wall_time_s.unwrap_or(t_hi * 0.9)))
         .collect();
-    if !failed.is_empty() {
-        chart
-            .draw_series(
-                failed
-                    .into_iter()
-                    .map(|p| Cross::new(p, 6, RED.stroke_width(2))),
-            )
-            .map_err(|x| e(x.to_string()))?
-            .label("failed run (wall)")
-            .legend(|(x, y)| Cross::new((x + 10, y), 5, RED.stroke_width(2)));
-    }
+    crate::plot::failures(&mut chart, failed, "failed run (wall)").map_err(e)?;
     chart
         .draw_series(gs.iter().filter_map(|g| {
             g.wall_time_s.map(|w| {

@@ -263,29 +263,14 @@ pub fn plot(rows: &[SweepRow], path: &Path, title: &str) -> Result<()> {
             .filter(|r| r.delay_ms.to_bits() == *d)
             .filter_map(|r| r.convergence_time_s.map(|t| (r.loss, t)))
             .collect();
-        chart
-            .draw_series(
-                dots.into_iter()
-                    .map(|p| Circle::new(p, 3, colour.mix(0.6).filled())),
-            )
-            .map_err(|x| e(x.to_string()))?;
+        crate::plot::dots(&mut chart, dots, colour).map_err(e)?;
     }
     let failed: Vec<(f64, f64)> = rows
         .iter()
         .filter(|r| r.convergence_time_s.is_none())
         .map(|r| (r.loss, max_t * 0.97))
         .collect();
-    if !failed.is_empty() {
-        chart
-            .draw_series(
-                failed
-                    .into_iter()
-                    .map(|p| Cross::new(p, 6, RED.stroke_width(2))),
-            )
-            .map_err(|x| e(x.to_string()))?
-            .label("did not converge")
-            .legend(|(x, y)| Cross::new((x + 10, y), 5, RED.stroke_width(2)));
-    }
+    crate::plot::failures(&mut chart, failed, "did not converge").map_err(e)?;
     crate::plot::legend(&mut chart, SeriesLabelPosition::UpperLeft).map_err(e)?;
     root.present().map_err(|x| e(x.to_string()))?;
     Ok(())
