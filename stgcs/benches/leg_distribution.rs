@@ -3,8 +3,9 @@
 //! starts to every task; prints the median, 95th percentile and max of the
 //! whole leg (pruning, relaxation, rounding), with the sets and edges of
 //! the solved graphs, and the worst legs, in the same run for the baseline
-//! (full-order programs: the planner before issue 12's speed work), the current planner and the variant with both programs
-//! reduced, then their costs against the baseline leg by leg.
+//! (full-order programs: the planner before issue 12's speed work), the
+//! previous default (restrictions reduced) and the current planner (both
+//! programs reduced), then their costs against the baseline leg by leg.
 //! `cargo bench -p stgcs --bench leg_distribution [-- /abs/WORLD.toml ...]`.
 //! Targets (issue 12): median <= 30 ms, p95 <= 200 ms, max <= 1 s.
 
@@ -44,11 +45,11 @@ fn main() {
         let mut graphs: Vec<(f64, Arc<WorldGraph>)> = Vec::new();
         for (mode, formulation) in [
             ("baseline (full-order programs)", Formulation::FullOrder),
-            ("current", Formulation::default()),
             (
-                "both programs reduced (not the default)",
-                Formulation::Reduced,
+                "previous (reduced restrictions)",
+                Formulation::ReducedRestrictions,
             ),
+            ("current (both reduced)", Formulation::default()),
         ] {
             let mut times = Vec::new();
             let mut rows = Vec::new();
@@ -149,7 +150,7 @@ fn main() {
             costs.push(cost);
         }
         // Costs against the baseline, leg by leg.
-        for (mode, cost) in [("current", &costs[1]), ("both reduced", &costs[2])] {
+        for (mode, cost) in [("previous", &costs[1]), ("current", &costs[2])] {
             compare(mode, &costs[0], cost);
         }
     }

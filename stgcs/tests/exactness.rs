@@ -369,11 +369,14 @@ fn pruning_keeps_the_optimum_on_random_worlds() {
 
 /// The reduced (degree-1) programs equal the full-order ones: on random
 /// legs every enumerated path's restriction has the same cost (and the
-/// same feasibility) under both, and the relaxations the same bound.
+/// same feasibility) under both. The reduced relaxation (exit points kept
+/// in their sets) is at least as tight as the full-order one and still a
+/// bound: below every enumerated path's cost.
 #[test]
 fn reduced_programs_equal_full_order_on_random_worlds() {
     let mut rng = ChaCha8Rng::seed_from_u64(23);
     let (mut paths, mut legs, mut full_failed) = (0, 0, 0);
+    let (mut bounds, mut tighter) = (0, 0);
     for _ in 0..30 {
         let nb = rng.gen_range(1..=4);
         let nm = rng.gen_range(0..=2);
@@ -403,6 +406,7 @@ fn reduced_programs_equal_full_order_on_random_worlds() {
             continue;
         }
         legs += 1;
+        let mut cheapest = f64::INFINITY;
         for path in common::all_paths(&q, 6).iter().take(40) {
             let full = stgcs::solve_restriction_formulated(&q, path, Formulation::FullOrder);
             let red = stgcs::solve_restriction_formulated(&q, path, Formulation::Reduced);
@@ -413,6 +417,7 @@ fn reduced_programs_equal_full_order_on_random_worlds() {
                         "path {path:?}: full {cf} reduced {cr}"
                     );
                     assert!(pts.iter().all(|c| c.len() == q.order as usize + 1));
+                    cheapest = cheapest.min(cf);
                     paths += 1;
                 }
                 (None, None) => {}
@@ -440,14 +445,24 @@ fn reduced_programs_equal_full_order_on_random_worlds() {
         let (bf, br) = (bound(Formulation::FullOrder), bound(Formulation::Reduced));
         if bf.is_finite() && br.is_finite() {
             assert!(
-                (bf - br).abs() <= 1e-4 * (1.0 + bf.abs()),
+                br >= bf - 1e-4 * (1.0 + bf.abs()),
                 "relaxation bounds: full {bf} reduced {br}"
+            );
+            tighter += (br > bf + 1e-4 * (1.0 + bf.abs())) as usize;
+            bounds += 1;
+        }
+        if br.is_finite() {
+            assert!(
+                br <= cheapest * (1.0 + 1e-6),
+                "reduced bound {br} above a path of cost {cheapest}"
             );
         }
     }
     eprintln!(
-        "{legs} legs, {paths} paths compared, {full_failed} solved by the reduced program only"
+        "{legs} legs, {paths} paths compared, {full_failed} solved by the reduced program only; \
+         {bounds} bounds compared, {tighter} strictly tighter reduced"
     );
+    assert!(bounds >= 10, "too few bounds compared: {bounds}");
     assert!(paths >= 100, "too few paths compared: {paths}");
     assert!(
         full_failed * 20 <= paths,

@@ -178,7 +178,12 @@ pub(crate) fn curve_cost(p: &Params, c: &[[f64; 4]]) -> f64 {
 /// path's curves as copies), still homogeneous costs; larger but much
 /// tighter than one aggregated (vertex) curve per set, which measured 1-37 %
 /// rounding gaps on exp1 legs against 0.05-2 % for this form.
-pub(crate) fn build_edge_relaxation(net: &Net, p: &Params) -> Built {
+///
+/// With `exits`, each copy's exit point is kept in φ·X_v as well (used by
+/// the degree-1 form): the elevated curve's control points are then convex
+/// combinations of two points of φ·X_v, so this relaxation is at least as
+/// tight as the full-order one.
+pub(crate) fn build_edge_relaxation(net: &Net, p: &Params, exits: bool) -> Built {
     // The smoothness term is left out of the relaxation: it is
     // non-negative, so the optimum stays a lower bound, and it is small (on
     // the exp1 legs the bound moved < 0.02 % and no rounded path changed)
@@ -250,8 +255,10 @@ pub(crate) fn build_edge_relaxation(net: &Net, p: &Params) -> Built {
         for i in 1..=d {
             let y = new_point(&mut m);
             // The exit point is in φ_v X_v in aggregate already (it sums
-            // to the next junctions, each in its own φ_e X_v): no rows.
-            if i < d {
+            // to the next junctions, each in its own φ_e X_v); per copy only
+            // with `exits`: the degree-1 form without these rows let copies
+            // leave their set, and its flows rounded 0.2 % dearer.
+            if i < d || exits {
                 member(&mut m, &net.sets[v], &y, &phi);
             }
             pts.push(y);

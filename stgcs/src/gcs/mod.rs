@@ -117,21 +117,38 @@ impl Default for GcsOptions {
 /// perspective relaxation too), with a third of the variables and cones.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub enum Formulation {
-    /// Restrictions reduced to degree 1 (curves elevated back to degree
-    /// d), the relaxation full-order (default). Same bounds, same rounded
-    /// paths and costs as [`Formulation::FullOrder`], restrictions 3-5x
-    /// faster.
+    /// Both programs of degree 1 (default); curves are elevated back to
+    /// degree d. In the relaxation every copy's exit point is also kept in
+    /// its set (see `build_edge_relaxation`), which makes it at least as
+    /// tight as the full-order one, with a third of the size and 2-3x
+    /// faster (fewer interior-point iterations too). Its optimal flows are
+    /// not the full-order ones, so rounding picks other paths: on the
+    /// benchmark legs the costs are 0.02-0.08 % lower on average, a few
+    /// legs dearer, more cheaper (figures in docs/planner.md). Repair gets
+    /// twice the restriction solves, which still cost less in this form.
     #[default]
-    ReducedRestrictions,
-    /// Both programs reduced. Same bound, but the relaxation's optimal
-    /// flows are not unique, and the interior-point solver lands on other
-    /// ones: rounding from them found paths 0.19 % dearer on average
-    /// (−0.9 %..+3.7 % per leg) on city-10x30, for half the time again.
-    /// Not the default for that reason.
     Reduced,
-    /// Every control point a variable in both: the previous formulation,
-    /// kept as the baseline of benchmarks and tests.
+    /// Restrictions of degree 1, the relaxation full-order: the default
+    /// before [`Formulation::Reduced`]. Same paths and costs as
+    /// [`Formulation::FullOrder`] (the restrictions are equal programs),
+    /// restrictions 3-5x faster.
+    ReducedRestrictions,
+    /// Every control point a variable in both: the planner before issue
+    /// 12's speed work, kept as the baseline of benchmarks and tests.
     FullOrder,
+}
+
+impl Formulation {
+    /// Restriction solves one repair may spend: degree-1 restrictions
+    /// cost a third, so the reduced form affords twice as many (on
+    /// paper-exp1 North the move that reaches the baseline's path was the
+    /// 30th).
+    fn repair_budget(self) -> usize {
+        match self {
+            Formulation::Reduced => 2 * REPAIR_BUDGET,
+            _ => REPAIR_BUDGET,
+        }
+    }
 }
 
 /// One leg's GCS problem, exactly the `stgcs-problem/1` fields.
@@ -272,11 +289,12 @@ impl GcsProblem {
         }
     }
 
-    /// The parameters the relaxation is built with.
-    fn relaxation_params(&self, f: Formulation) -> Params {
+    /// The relaxation of formulation `f`; `loose`: the degree-1 form
+    /// without the exit rows (the second opinion, see [`solve_formulated`]).
+    fn relaxation(&self, net: &Net, f: Formulation, loose: bool) -> formulation::Built {
         match f {
-            Formulation::Reduced => self.program_params(f),
-            _ => self.params(),
+            Formulation::Reduced => build_edge_relaxation(net, &self.program_params(f), !loose),
+            _ => build_edge_relaxation(net, &self.params(), false),
         }
     }
 
@@ -528,7 +546,7 @@ pub fn relaxation_size(p: &GcsProblem) -> Option<ModelSize> {
     p.validate().ok()?;
     let net = relaxation_net(p)?;
     Some(
-        build_edge_relaxation(&net, &p.relaxation_params(Formulation::default()))
+        p.relaxation(&net, Formulation::default(), false)
             .model
             .size(),
     )
@@ -559,8 +577,11 @@ pub struct SolveStats {
     pub bound_skips: usize,
     /// The rounding budget (paths, walks) last used.
     pub budget: (u32, u32),
-    /// Best cost after each rounding round (escalations add rounds).
+    /// Best cost after each rounding round (escalations and the second
+    /// opinion add rounds).
     pub round_costs: Vec<f64>,
+    /// Whether the second opinion ran (see [`solve_formulated`]).
+    pub second_opinion: bool,
 }
 
 /// The restriction of a path given in `net`'s local indices.
@@ -575,7 +596,8 @@ fn solve_local(
     restrict(p, &path_net(p, &global, Some(net))?, f, iters)
 }
 
-/// Restriction solves one [`repair`] may spend.
+/// Restriction solves one [`repair`] may spend (full-order programs; see
+/// [`Formulation::repair_budget`]).
 const REPAIR_BUDGET: usize = 24;
 
 /// Local repair of the best rounded path: rounding walks follow the largest
@@ -669,7 +691,7 @@ fn repair(
         ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
         let mut improved = false;
         for (bound, c) in ranked {
-            if spent >= REPAIR_BUDGET {
+            if spent >= f.repair_budget() {
                 return spent;
             }
             if bound >= best.0 {
@@ -714,15 +736,23 @@ pub fn solve_escalating(
 }
 
 /// [`solve_escalating`] with the programs written as `f` says.
+///
+/// With [`Formulation::Reduced`], a leg whose best path is still more than
+/// `escalate_gap` above the bound after escalation (or that found none) gets
+/// a second opinion: the degree-1 relaxation without the exit rows, whose
+/// optimal flows differ, solved and rounded the same way; the cheaper path
+/// wins and the larger bound is kept (both are bounds). On
+/// random worlds this turned a leg 2.3 % above the oracle into 0.3 % below
+/// it; it runs on ~15 % of the legs (weak relaxations), and costs a third
+/// of a full-order relaxation.
 pub fn solve_formulated(
     p: &GcsProblem,
     escalate: &[(u32, u32)],
     escalate_gap: f64,
     f: Formulation,
 ) -> (GcsResult, SolveStats) {
-    let mut st = SolveStats::default();
     let t0 = Instant::now();
-    let mut r = GcsResult {
+    let empty = GcsResult {
         status: PlanStatus::Infeasible,
         cost: f64::INFINITY,
         lower_bound: f64::NEG_INFINITY,
@@ -736,17 +766,60 @@ pub fn solve_formulated(
     };
     // Malformed problems cannot be solved; they are reported infeasible
     // rather than panicking (import_json/validate name the field).
-    let net = match p.validate().ok().and_then(|_| relaxation_net(p)) {
-        Some(net) => net,
-        None => {
-            r.solve_ms = ms(t0);
-            return (r, st);
-        }
+    let Some(net) = p.validate().ok().and_then(|_| relaxation_net(p)) else {
+        let r = GcsResult {
+            solve_ms: ms(t0),
+            ..empty
+        };
+        return (r, SolveStats::default());
     };
+    let (mut r, mut st) = solve_net(p, &net, escalate, escalate_gap, f, false, empty.clone());
+    let wide = r.status == PlanStatus::NumericalTrouble
+        || (r.status == PlanStatus::Solved
+            && r.lower_bound.is_finite()
+            && r.cost - r.lower_bound > escalate_gap * r.cost.abs());
+    if f == Formulation::Reduced && wide {
+        let (r2, st2) = solve_net(p, &net, escalate, escalate_gap, f, true, empty);
+        st.second_opinion = true;
+        st.relaxation_iterations += st2.relaxation_iterations;
+        st.paths += st2.paths;
+        st.restriction_iterations += st2.restriction_iterations;
+        st.repair_solves += st2.repair_solves;
+        st.bound_skips += st2.bound_skips;
+        st.round_costs.extend(&st2.round_costs);
+        let lb = r.lower_bound.max(r2.lower_bound);
+        let (relax, round) = (
+            r.relaxation_ms + r2.relaxation_ms,
+            r.rounding_ms + r2.rounding_ms,
+        );
+        if r2.status == PlanStatus::Solved && (r.status != PlanStatus::Solved || r2.cost < r.cost) {
+            r = r2;
+        }
+        r.lower_bound = lb;
+        r.relaxation_ms = relax;
+        r.rounding_ms = round;
+    }
+    r.solve_ms = ms(t0);
+    (r, st)
+}
+
+/// One relaxation of `net` (`loose`: see [`Formulation::relaxation`]),
+/// rounded with escalation; `r` is the empty result to fill.
+fn solve_net(
+    p: &GcsProblem,
+    net: &Net,
+    escalate: &[(u32, u32)],
+    escalate_gap: f64,
+    f: Formulation,
+    loose: bool,
+    mut r: GcsResult,
+) -> (GcsResult, SolveStats) {
+    let mut st = SolveStats::default();
+    let t0 = Instant::now();
     st.sets = net.sets.len();
     st.edges = net.edges.len();
     let t1 = Instant::now();
-    let built = build_edge_relaxation(&net, &p.relaxation_params(f));
+    let built = p.relaxation(net, f, loose);
     st.build_ms = ms(t1);
     st.relaxation = built.model.size();
     let sol = built.model.solve(RELAX_TOL);
@@ -830,7 +903,7 @@ pub fn solve_formulated(
                 st.bound_skips += 1;
                 continue;
             }
-            if let Some((c, pts)) = solve_local(p, &net, local, f, &mut st.restriction_iterations) {
+            if let Some((c, pts)) = solve_local(p, net, local, f, &mut st.restriction_iterations) {
                 if best.as_ref().is_none_or(|b| c < b.0) {
                     best = Some((c, local.clone(), pts));
                 }
@@ -838,7 +911,7 @@ pub fn solve_formulated(
         }
         solved = paths.len();
         if let Some(b) = best.as_mut() {
-            st.repair_solves += repair(p, &net, &fg, f, b, &mut seen, &mut st);
+            st.repair_solves += repair(p, net, &fg, f, b, &mut seen, &mut st);
         }
         st.budget = budget;
         st.round_costs
