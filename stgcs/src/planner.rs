@@ -26,8 +26,8 @@ pub struct PlannerSettings {
     pub rounding_trials: u32,
     /// Seeds rounding: the mission seed, so every agent gets the same bits.
     pub seed: u64,
-    /// How the convex programs are written (default: full-order
-    /// relaxation, reduced restrictions; see [`gcs::Formulation`]).
+    /// How the convex programs are written (default: both over junction
+    /// points, degree 1; see [`gcs::Formulation`]).
     pub formulation: gcs::Formulation,
 }
 

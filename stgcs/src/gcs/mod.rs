@@ -16,13 +16,18 @@
 //! perspective copy of the head set's curve (membership A y ≤ φ b, speed
 //! cones, Δτ ≥ φ min_dt, cost epigraphs), copies meeting at the sets'
 //! junctions (see `formulation`); the smoothness term is omitted there (it
-//! is non-negative). Its optimum is `lower_bound`.
+//! is non-negative). Its optimum is `lower_bound`. By default both
+//! programs are written over junction points with one segment per set
+//! ([`Formulation`]: the degree-d programs equal them), and curves are
+//! elevated back to degree d.
 //! (3) Rounding: the greedy max-flow path and then seeded random
 //! flow-weighted depth-first walks (ChaCha8 from `options.seed`), up to
 //! `rounding_paths` distinct paths in at most `rounding_trials` walks; each
 //! path's convex restriction (flows fixed to 1) is solved and the cheapest
 //! kept; `cost` is recomputed from its control points by the spec's
-//! definition.
+//! definition. A leg left more than the escalation gap above its bound gets
+//! a second opinion from a differently written relaxation
+//! ([`solve_formulated`]).
 //!
 //! **Statuses.** Clarabel `Solved` is accepted. `AlmostSolved` for the
 //! relaxation: its flows still guide rounding (every candidate is re-solved
