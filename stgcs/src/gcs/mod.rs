@@ -778,13 +778,30 @@ pub fn solve_formulated(
         };
         return (r, SolveStats::default());
     };
-    let (mut r, mut st) = solve_net(p, &net, escalate, escalate_gap, f, false, empty.clone());
+    let mut search = Search::default();
+    let (mut r, mut st) = solve_net(
+        p,
+        &net,
+        escalate,
+        escalate_gap,
+        f,
+        false,
+        empty.clone(),
+        &mut search,
+    );
     let wide = r.status == PlanStatus::NumericalTrouble
         || (r.status == PlanStatus::Solved
             && r.lower_bound.is_finite()
             && r.cost - r.lower_bound > escalate_gap * r.cost.abs());
     if f == Formulation::Reduced && wide {
-        let (r2, st2) = solve_net(p, &net, escalate, escalate_gap, f, true, empty);
+        // Shares what was tried (not solved twice) and the incumbent (a
+        // candidate whose bound cannot beat it is skipped); its bound
+        // starts at the first one.
+        let floor = GcsResult {
+            lower_bound: r.lower_bound,
+            ..empty
+        };
+        let (r2, st2) = solve_net(p, &net, escalate, escalate_gap, f, true, floor, &mut search);
         st.second_opinion = true;
         st.relaxation_iterations += st2.relaxation_iterations;
         st.paths += st2.paths;
@@ -808,8 +825,18 @@ pub fn solve_formulated(
     (r, st)
 }
 
+/// What rounding has tried and the best it found (local indices), shared
+/// by the second opinion.
+#[derive(Default)]
+struct Search {
+    seen: BTreeSet<Vec<usize>>,
+    best: Option<(f64, Vec<usize>, Curves)>,
+}
+
 /// One relaxation of `net` (`loose`: see [`Formulation::relaxation`]),
-/// rounded with escalation; `r` is the empty result to fill.
+/// rounded with escalation; `r` is the empty result to fill (its
+/// `lower_bound`, a bound already known, is kept if larger).
+#[allow(clippy::too_many_arguments)]
 fn solve_net(
     p: &GcsProblem,
     net: &Net,
@@ -818,7 +845,9 @@ fn solve_net(
     f: Formulation,
     loose: bool,
     mut r: GcsResult,
+    search: &mut Search,
 ) -> (GcsResult, SolveStats) {
+    let floor = r.lower_bound;
     let mut st = SolveStats::default();
     let t0 = Instant::now();
     st.sets = net.sets.len();
@@ -849,6 +878,7 @@ fn solve_net(
             return (r, st);
         }
     }
+    r.lower_bound = r.lower_bound.max(floor);
     let t2 = Instant::now();
     let x = &sol.x;
     let nv = net.sets.len();
@@ -873,14 +903,14 @@ fn solve_net(
         fg.to_target[*v] = Some((f.eval(x), q.axis_box()));
     }
     let mut paths: Vec<Vec<usize>> = Vec::new();
-    let mut seen: BTreeSet<Vec<usize>> = BTreeSet::new();
+    let Search { seen, best } = search;
     if let Some(g) = rounding::walk(&fg, None) {
-        seen.insert(g.clone());
-        paths.push(g);
+        if seen.insert(g.clone()) {
+            paths.push(g);
+        }
     }
     let w = p.params();
     let mut rng = ChaCha8Rng::seed_from_u64(p.options.seed);
-    let mut best: Option<(f64, Vec<usize>, Curves)> = None;
     let mut solved = 0;
     let mut budget = (p.options.rounding_paths.max(1), p.options.rounding_trials);
     let mut walks = 0u32;
@@ -910,13 +940,13 @@ fn solve_net(
             }
             if let Some((c, pts)) = solve_local(p, net, local, f, &mut st.restriction_iterations) {
                 if best.as_ref().is_none_or(|b| c < b.0) {
-                    best = Some((c, local.clone(), pts));
+                    *best = Some((c, local.clone(), pts));
                 }
             }
         }
         solved = paths.len();
         if let Some(b) = best.as_mut() {
-            st.repair_solves += repair(p, net, &fg, f, b, &mut seen, &mut st);
+            st.repair_solves += repair(p, net, &fg, f, b, seen, &mut st);
         }
         st.budget = budget;
         st.round_costs
@@ -933,7 +963,7 @@ fn solve_net(
         budget = escalate[round];
     }
     st.paths = paths.len();
-    let best = best.map(|(c, local, pts)| {
+    let best = best.clone().map(|(c, local, pts)| {
         (
             c,
             local.iter().map(|&v| net.ids[v]).collect::<Vec<_>>(),
