@@ -144,6 +144,15 @@ pub enum Formulation {
 }
 
 impl Formulation {
+    /// Solver tolerances of the relaxation, and the relative margin taken
+    /// off its optimum to keep the bound a bound.
+    fn relaxation_tolerances(self) -> (Tolerances, f64) {
+        match self {
+            Formulation::Reduced => (RELAX_TOL_REDUCED, BOUND_SLACK),
+            _ => (RELAX_TOL, BOUND_SLACK),
+        }
+    }
+
     /// Restriction solves one repair may spend: degree-1 restrictions
     /// cost a third, so the reduced form affords twice as many (on
     /// paper-exp1 North the move that reaches the baseline's path was the
@@ -473,6 +482,16 @@ fn path_net(p: &GcsProblem, path: &[usize], cache: Option<&Net>) -> Option<Net> 
 
 /// Relative safety margin taken off the relaxation's optimum.
 const BOUND_SLACK: f64 = 1e-5;
+
+/// The reduced relaxation's accuracy: its objective is settled to 1e-5
+/// after two thirds of the iterations that 1e-8 takes (exp1 North: 43
+/// against 55), and its flows round at least as well (on the benchmark
+/// legs better: geometric mean cost 0.9990 against 0.9995 of the
+/// baseline). The bound's margin stays ten times the gap tolerance.
+const RELAX_TOL_REDUCED: Tolerances = Tolerances {
+    gap: 1e-6,
+    feas: 1e-6,
+};
 
 const RELAX_TOL: Tolerances = Tolerances {
     gap: 1e-7,
@@ -856,7 +875,8 @@ fn solve_net(
     let built = p.relaxation(net, f, loose);
     st.build_ms = ms(t1);
     st.relaxation = built.model.size();
-    let sol = built.model.solve(RELAX_TOL);
+    let (tol, slack) = f.relaxation_tolerances();
+    let sol = built.model.solve(tol);
     st.relaxation_iterations = sol.iterations;
     r.relaxation_ms = ms(t1);
     match sol.outcome {
@@ -865,7 +885,7 @@ fn solve_net(
         // so 1e-5 relative is taken off to keep the bound a bound.
         Outcome::Solved => {
             let v = sol.cost_primal.min(sol.cost_dual);
-            r.lower_bound = v - BOUND_SLACK * (1.0 + v.abs());
+            r.lower_bound = v - slack * (1.0 + v.abs());
         }
         Outcome::Almost => r.lower_bound = f64::NEG_INFINITY,
         Outcome::Infeasible => {
