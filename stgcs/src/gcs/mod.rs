@@ -484,10 +484,10 @@ fn path_net(p: &GcsProblem, path: &[usize], cache: Option<&Net>) -> Option<Net> 
 const BOUND_SLACK: f64 = 1e-5;
 
 /// The reduced relaxation's accuracy: its objective is settled to 1e-5
-/// after two thirds of the iterations that 1e-8 takes (exp1 North: 43
-/// against 55), and its flows round at least as well (on the benchmark
-/// legs better: geometric mean cost 0.9990 against 0.9995 of the
-/// baseline). The bound's margin stays ten times the gap tolerance.
+/// in fewer iterations than 1e-8 takes (exp1 North: 43 against 55), and
+/// its flows round as well (benchmark legs: geometric mean cost against
+/// the baseline 0.9991-0.9995 at either accuracy). The bound's margin
+/// stays ten times the gap tolerance.
 const RELAX_TOL_REDUCED: Tolerances = Tolerances {
     gap: 1e-6,
     feas: 1e-6,
