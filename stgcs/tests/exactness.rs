@@ -93,6 +93,22 @@ pub fn random_world(rng: &mut ChaCha8Rng, n_boxes: usize, n_moving: usize) -> sc
     sc
 }
 
+/// A random world with 1..=`boxes` static and 0..=`moving` moving
+/// obstacles, agent 0's planner on it and the oracle.
+fn random_planner(
+    rng: &mut ChaCha8Rng,
+    boxes: usize,
+    moving: usize,
+) -> (scenario::Scenario, Planner, Oracle) {
+    let nb = rng.gen_range(1..=boxes);
+    let nm = rng.gen_range(0..=moving);
+    let sc = random_world(rng, nb, nm);
+    let g = Arc::new(WorldGraph::build(&sc, sc.agents[0].radius).unwrap());
+    let p = Planner::new(g, PlannerSettings::from_scenario(&sc, 0)).unwrap();
+    let o = Oracle::new(&sc, 0);
+    (sc, p, o)
+}
+
 fn free_point(rng: &mut ChaCha8Rng, o: &Oracle, t: f64, zmax: f64) -> Option<[f64; 3]> {
     for _ in 0..200 {
         let p = [
@@ -224,12 +240,7 @@ fn run(seed: u64, worlds: usize, legs: usize) {
     let (mut total, mut found, mut solved) = (0, 0, 0);
     let mut fails = Vec::new();
     for _ in 0..worlds {
-        let nb = rng.gen_range(1..=15);
-        let nm = rng.gen_range(0..=4);
-        let sc = random_world(&mut rng, nb, nm);
-        let g = Arc::new(WorldGraph::build(&sc, sc.agents[0].radius).unwrap());
-        let p = Planner::new(g, PlannerSettings::from_scenario(&sc, 0)).unwrap();
-        let o = Oracle::new(&sc, 0);
+        let (sc, p, o) = random_planner(&mut rng, 15, 4);
         for _ in 0..legs {
             if let Some((f, s)) = leg(&mut rng, &sc, &o, &p, &mut fails) {
                 total += 1;
@@ -378,12 +389,7 @@ fn reduced_programs_equal_full_order_on_random_worlds() {
     let (mut paths, mut legs, mut full_failed) = (0, 0, 0);
     let (mut bounds, mut tighter) = (0, 0);
     for _ in 0..30 {
-        let nb = rng.gen_range(1..=4);
-        let nm = rng.gen_range(0..=2);
-        let sc = random_world(&mut rng, nb, nm);
-        let g = Arc::new(WorldGraph::build(&sc, sc.agents[0].radius).unwrap());
-        let p = Planner::new(g, PlannerSettings::from_scenario(&sc, 0)).unwrap();
-        let o = Oracle::new(&sc, 0);
+        let (sc, p, o) = random_planner(&mut rng, 4, 2);
         let (Some(start), Some(goal)) = (
             free_point(&mut rng, &o, 0.0, 30.0),
             free_point(&mut rng, &o, 0.0, 40.0),

@@ -38,25 +38,37 @@ fn edited_config(dir: &Path, name: &str, edit: impl Fn(String) -> String) -> Pat
     path
 }
 
-#[test]
-fn a_second_process_with_a_running_agents_id_yields_with_exit_2() -> anyhow::Result<()> {
-    // Over mTLS: the second process holds agent 1's own key, so access
-    // control lets it in; the payload's incarnation gives it away.
-    let mut m = team("duplicate-id", false)?;
+/// Runs an agent 1 with `config`, writing to `out`, beside `m`'s team;
+/// asserts it exits 2 within 20 s with one line on stderr, and returns it.
+fn extra_agent_exits_2(
+    m: &Mission,
+    config: &Path,
+    out: &Path,
+    what: &str,
+) -> anyhow::Result<String> {
     let t = Instant::now();
-    // Same config, same id, same output folder.
-    let out = m.out.clone();
-    let mut dup = m.spawn_extra(&m.config.clone(), 1, &out)?;
-    let status = dup.wait_until(Instant::now() + Duration::from_secs(20))?;
-    let err = dup.stderr();
+    let mut p = m.spawn_extra(config, 1, out)?;
+    let status = p.wait_until(Instant::now() + Duration::from_secs(20))?;
+    let err = p.stderr();
     eprintln!(
-        "cfst: duplicate-id: the second agent 1 exited {:?} after {:.2} s: {}",
+        "cfst: {what}: the extra agent 1 exited {:?} after {:.2} s: {}",
         status.code(),
         t.elapsed().as_secs_f64(),
         err.trim()
     );
     assert_eq!(status.code(), Some(2), "{err}");
     assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
+    Ok(err)
+}
+
+#[test]
+fn a_second_process_with_a_running_agents_id_yields_with_exit_2() -> anyhow::Result<()> {
+    // Over mTLS: the second process holds agent 1's own key, so access
+    // control lets it in; the payload's incarnation gives it away.
+    let mut m = team("duplicate-id", false)?;
+    // Same config, same id, same output folder.
+    let out = m.out.clone();
+    let err = extra_agent_exits_2(&m, &m.config, &out, "duplicate-id")?;
     assert!(
         err.contains("another process runs as agent 1") && err.contains("yielded"),
         "{err}"
@@ -112,18 +124,7 @@ fn wrong_config(
     let mut m = team(name, insecure)?;
     let config = edited_config(&m.out, "other.toml", edit);
     let out = m.out.join("other");
-    let t = Instant::now();
-    let mut p = m.spawn_extra(&config, 1, &out)?;
-    let status = p.wait_until(Instant::now() + Duration::from_secs(20))?;
-    let err = p.stderr();
-    eprintln!(
-        "cfst: {name}: exit {:?} after {:.2} s: {}",
-        status.code(),
-        t.elapsed().as_secs_f64(),
-        err.trim()
-    );
-    assert_eq!(status.code(), Some(2), "{err}");
-    assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
+    let err = extra_agent_exits_2(&m, &config, &out, name)?;
     for e in expect {
         assert!(err.contains(e), "`{e}` not in: {err}");
     }
@@ -158,11 +159,7 @@ fn another_missions_config_with_this_missions_keys_exits_2_naming_both() -> anyh
     let config = edited_config(&m.out, "other.toml", |t| {
         t.replace("name = \"cfst-rogue\"", "name = \"cfst-other\"")
     });
-    let mut p = m.spawn_extra(&config, 1, &m.out.join("other"))?;
-    let status = p.wait_until(Instant::now() + Duration::from_secs(20))?;
-    let err = p.stderr();
-    assert_eq!(status.code(), Some(2), "{err}");
-    assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
+    let err = extra_agent_exits_2(&m, &config, &m.out.join("other"), "wrong-mission-tls")?;
     for e in ["cbba-cfst-rogue-agent-1", "cbba-cfst-other-agent-1"] {
         assert!(err.contains(e), "`{e}` not in: {err}");
     }

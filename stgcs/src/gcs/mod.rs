@@ -128,7 +128,7 @@ pub enum Formulation {
     /// tight as the full-order one, with a third of the size and 2-3x
     /// faster (fewer interior-point iterations too). Its optimal flows are
     /// not the full-order ones, so rounding picks other paths: on the
-    /// benchmark legs the costs are 0.02-0.08 % lower on average, a few
+    /// benchmark legs the costs are 0.05-0.09 % lower on average, a few
     /// legs dearer, more cheaper (figures in docs/planner.md). Repair gets
     /// twice the restriction solves, which still cost less in this form.
     #[default]
@@ -144,12 +144,11 @@ pub enum Formulation {
 }
 
 impl Formulation {
-    /// Solver tolerances of the relaxation, and the relative margin taken
-    /// off its optimum to keep the bound a bound.
-    fn relaxation_tolerances(self) -> (Tolerances, f64) {
+    /// Solver tolerances of the relaxation.
+    fn relaxation_tolerances(self) -> Tolerances {
         match self {
-            Formulation::Reduced => (RELAX_TOL_REDUCED, BOUND_SLACK),
-            _ => (RELAX_TOL, BOUND_SLACK),
+            Formulation::Reduced => RELAX_TOL_REDUCED,
+            _ => RELAX_TOL,
         }
     }
 
@@ -809,9 +808,7 @@ pub fn solve_formulated(
         &mut search,
     );
     let wide = r.status == PlanStatus::NumericalTrouble
-        || (r.status == PlanStatus::Solved
-            && r.lower_bound.is_finite()
-            && r.cost - r.lower_bound > escalate_gap * r.cost.abs());
+        || (r.status == PlanStatus::Solved && wide_gap(r.cost, r.lower_bound, escalate_gap));
     if f == Formulation::Reduced && wide {
         // Shares what was tried (not solved twice) and the incumbent (a
         // candidate whose bound cannot beat it is skipped); its bound
@@ -842,6 +839,12 @@ pub fn solve_formulated(
     }
     r.solve_ms = ms(t0);
     (r, st)
+}
+
+/// Whether `cost` is more than `gap` (relative) above a finite bound: the
+/// rule for one more rounding round and for the second opinion.
+fn wide_gap(cost: f64, bound: f64, gap: f64) -> bool {
+    bound.is_finite() && cost - bound > gap * cost.abs()
 }
 
 /// What rounding has tried and the best it found (local indices), shared
@@ -875,8 +878,7 @@ fn solve_net(
     let built = p.relaxation(net, f, loose);
     st.build_ms = ms(t1);
     st.relaxation = built.model.size();
-    let (tol, slack) = f.relaxation_tolerances();
-    let sol = built.model.solve(tol);
+    let sol = built.model.solve(f.relaxation_tolerances());
     st.relaxation_iterations = sol.iterations;
     r.relaxation_ms = ms(t1);
     match sol.outcome {
@@ -885,7 +887,7 @@ fn solve_net(
         // so 1e-5 relative is taken off to keep the bound a bound.
         Outcome::Solved => {
             let v = sol.cost_primal.min(sol.cost_dual);
-            r.lower_bound = v - slack * (1.0 + v.abs());
+            r.lower_bound = v - BOUND_SLACK * (1.0 + v.abs());
         }
         Outcome::Almost => r.lower_bound = f64::NEG_INFINITY,
         Outcome::Infeasible => {
@@ -972,11 +974,9 @@ fn solve_net(
         st.round_costs
             .push(best.as_ref().map_or(f64::INFINITY, |b| b.0));
         // No path earns every round; a gap above `escalate_gap` one round.
-        let good = best.as_ref().is_some_and(|b| {
-            round > 0
-                || !r.lower_bound.is_finite()
-                || b.0 - r.lower_bound <= escalate_gap * b.0.abs()
-        });
+        let good = best
+            .as_ref()
+            .is_some_and(|b| round > 0 || !wide_gap(b.0, r.lower_bound, escalate_gap));
         if good || round == escalate.len() {
             break;
         }
