@@ -582,16 +582,24 @@ impl Node {
         self.clock = self.clock.max(now);
     }
 
-    fn on_state(&mut self, src: usize, bytes: &[u8], now: Instant, out: &mut Vec<Action>) -> bool {
+    /// A state message on `src`'s key, decoded and within the input
+    /// limits; anything else is counted against `src` and dropped.
+    fn decode_checked(&mut self, src: usize, bytes: &[u8], now: Instant) -> Option<StateMessage> {
         let c = &self.cfg;
-        let msg = match StateMessage::decode(bytes, src, c.mission_hash, c.n, c.n_tasks)
+        match StateMessage::decode(bytes, src, c.mission_hash, c.n, c.n_tasks)
             .and_then(|m| c.limits.check(&m, self.unix_ms(now)).map(|()| m))
         {
-            Ok(m) => m,
+            Ok(m) => Some(m),
             Err(e) => {
                 self.count_reject(src, e, now);
-                return false;
+                None
             }
+        }
+    }
+
+    fn on_state(&mut self, src: usize, bytes: &[u8], now: Instant, out: &mut Vec<Action>) -> bool {
+        let Some(msg) = self.decode_checked(src, bytes, now) else {
+            return false;
         };
         if !self.follow_incarnation(src, &msg, now) {
             return false;
@@ -703,15 +711,9 @@ impl Node {
     /// process with our id. The younger of the two yields: it stops with
     /// `DuplicateId`; the older keeps the id and records the other.
     fn on_own_key(&mut self, bytes: &[u8], now: Instant, out: &mut Vec<Action>) -> bool {
-        let (me, c) = (self.cfg.me, &self.cfg);
-        let msg = match StateMessage::decode(bytes, me, c.mission_hash, c.n, c.n_tasks)
-            .and_then(|m| c.limits.check(&m, self.unix_ms(now)).map(|()| m))
-        {
-            Ok(m) => m,
-            Err(e) => {
-                self.count_reject(me, e, now);
-                return false;
-            }
+        let me = self.cfg.me;
+        let Some(msg) = self.decode_checked(me, bytes, now) else {
+            return false;
         };
         self.counters.rejected += 1;
         self.counters.rejected_own_key += 1;
