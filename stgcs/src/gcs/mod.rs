@@ -761,13 +761,14 @@ pub fn solve_escalating(
 /// [`solve_escalating`] with the programs written as `f` says.
 ///
 /// With [`Formulation::Reduced`], a leg whose best path is still more than
-/// `escalate_gap` above the bound after escalation (or that found none) gets
-/// a second opinion: the degree-1 relaxation without the exit rows, whose
-/// optimal flows differ, solved and rounded the same way; the cheaper path
-/// wins and the larger bound is kept (both are bounds). On
-/// random worlds this turned a leg 2.3 % above the oracle into 0.3 % below
-/// it; it runs on ~15 % of the legs (weak relaxations), and costs a third
-/// of a full-order relaxation.
+/// `escalate_gap` above the bound after escalation, and whose escalation
+/// found a cheaper path (so rounding, not the relaxation, is what holds it
+/// back), or that found none, gets a second opinion: the degree-1
+/// relaxation without the exit rows, whose optimal flows differ, solved
+/// and rounded the same way; the cheaper path wins and the larger bound is
+/// kept (both are bounds). On random worlds this turned a leg 2.3 % above
+/// the oracle into 0.3 % below it. Run after every wide gap it improved 10
+/// of 130 city legs, 9 of them among the 26 whose escalation had helped.
 pub fn solve_formulated(
     p: &GcsProblem,
     escalate: &[(u32, u32)],
@@ -807,8 +808,17 @@ pub fn solve_formulated(
         empty.clone(),
         &mut search,
     );
+    // Only where more rounding helped: when more paths from the same flows
+    // found nothing cheaper, the gap is the relaxation's, and another
+    // relaxation's flows rarely do better (city legs: 1 in ~60).
+    let helped = match st.round_costs.as_slice() {
+        [first, .., last] => last < first,
+        _ => false,
+    };
     let wide = r.status == PlanStatus::NumericalTrouble
-        || (r.status == PlanStatus::Solved && wide_gap(r.cost, r.lower_bound, escalate_gap));
+        || (r.status == PlanStatus::Solved
+            && helped
+            && wide_gap(r.cost, r.lower_bound, escalate_gap));
     if f == Formulation::Reduced && wide {
         // Shares what was tried (not solved twice) and the incumbent (a
         // candidate whose bound cannot beat it is skipped); its bound
