@@ -62,7 +62,7 @@ pub mod verify;
 
 pub use decompose::Contact;
 pub use gcs::{
-    export_json, import_json, import_result, relaxation_size, solve as gcs_solve,
+    export_json, import_json, import_result, path_lower_bound, relaxation_size, solve as gcs_solve,
     solve_escalating as gcs_solve_escalating, solve_formulated as gcs_solve_formulated,
     solve_restriction, solve_restriction_formulated, solve_with_stats as gcs_solve_with_stats,
     Formulation, GcsOptions, GcsProblem, GcsResult, GcsSet, GcsSource, GcsTarget, ModelSize,

@@ -378,6 +378,28 @@ fn pruning_keeps_the_optimum_on_random_worlds() {
     assert!(compared >= 15, "too few legs compared: {compared}");
 }
 
+/// A random world's planner and one leg in it (a moving target, window
+/// [0, 60]): its pruned uncapped problem, if it has one of at most 30 sets.
+fn random_leg(rng: &mut ChaCha8Rng) -> Option<(scenario::Scenario, Target, stgcs::GcsProblem)> {
+    let (sc, p, o) = random_planner(rng, 4, 2);
+    let start = free_point(rng, &o, 0.0, 30.0);
+    let goal = free_point(rng, &o, 0.0, 40.0);
+    let (Some(start), Some(goal)) = (start, goal) else {
+        return None;
+    };
+    let t = Target {
+        position: goal,
+        velocity: [rng.gen_range(-0.5..0.5), rng.gen_range(-0.5..0.5), 0.0],
+        window: [0.0, 60.0],
+    };
+    let d = Departure {
+        position: start,
+        time: rng.gen_range(0.0..10.0),
+    };
+    let q = p.pruned_problem(&d, &t, f64::INFINITY)?;
+    (q.sets.len() <= 30).then_some((sc, t, q))
+}
+
 /// The reduced (degree-1) programs equal the full-order ones: on random
 /// legs every enumerated path's restriction has the same cost (and the
 /// same feasibility) under both. The reduced relaxation (exit points kept
@@ -389,28 +411,9 @@ fn reduced_programs_equal_full_order_on_random_worlds() {
     let (mut paths, mut legs, mut full_failed) = (0, 0, 0);
     let (mut bounds, mut tighter) = (0, 0);
     for _ in 0..30 {
-        let (sc, p, o) = random_planner(&mut rng, 4, 2);
-        let (Some(start), Some(goal)) = (
-            free_point(&mut rng, &o, 0.0, 30.0),
-            free_point(&mut rng, &o, 0.0, 40.0),
-        ) else {
+        let Some((sc, t, q)) = random_leg(&mut rng) else {
             continue;
         };
-        let t = Target {
-            position: goal,
-            velocity: [rng.gen_range(-0.5..0.5), rng.gen_range(-0.5..0.5), 0.0],
-            window: [0.0, 60.0],
-        };
-        let d = Departure {
-            position: start,
-            time: rng.gen_range(0.0..10.0),
-        };
-        let Some(q) = p.pruned_problem(&d, &t, f64::INFINITY) else {
-            continue;
-        };
-        if q.sets.len() > 30 {
-            continue;
-        }
         legs += 1;
         let mut cheapest = f64::INFINITY;
         for path in common::all_paths(&q, 6).iter().take(40) {
@@ -474,6 +477,41 @@ fn reduced_programs_equal_full_order_on_random_worlds() {
         full_failed * 20 <= paths,
         "full order failed on {full_failed} of {paths}"
     );
+}
+
+/// The path bound rounding and repair skip candidates by (a longest-path
+/// recursion over junction boxes) is a bound: on random legs, never above
+/// an enumerated path's restriction cost, and "cannot be flown" only for
+/// paths whose restriction is infeasible. Skips decided by it then leave
+/// every batch's cheapest path as if all were solved.
+#[test]
+fn path_bounds_never_above_restrictions_on_random_worlds() {
+    let mut rng = ChaCha8Rng::seed_from_u64(29);
+    let (mut feasible, mut ruled_out, mut ratio) = (0, 0, 0.0);
+    for _ in 0..30 {
+        let Some((_, _, q)) = random_leg(&mut rng) else {
+            continue;
+        };
+        for path in common::all_paths(&q, 7).iter().take(60) {
+            let bound = stgcs::path_lower_bound(&q, path);
+            match (stgcs::solve_restriction(&q, path), bound) {
+                (Some((c, _)), Some(b)) => {
+                    assert!(
+                        b <= c * (1.0 + 1e-7) + 1e-9,
+                        "path {path:?}: bound {b} > cost {c}"
+                    );
+                    ratio += b / c;
+                    feasible += 1;
+                }
+                (Some((c, _)), None) => panic!("path {path:?} of cost {c} ruled out"),
+                (None, None) => ruled_out += 1,
+                (None, Some(_)) => {}
+            }
+        }
+    }
+    let mean = ratio / feasible.max(1) as f64;
+    eprintln!("{feasible} feasible paths, mean bound / cost {mean:.3}; {ruled_out} ruled out");
+    assert!(feasible >= 100, "too few paths compared: {feasible}");
 }
 
 /// Static worlds: two free points that the oracle joins (so free space

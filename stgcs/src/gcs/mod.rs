@@ -152,6 +152,13 @@ impl Formulation {
         }
     }
 
+    /// Whether candidate paths are bounded over all pairs of their
+    /// junctions (see `rounding::path_bound`; the reduced form, since 17
+    /// Dec) or over consecutive ones only (the baselines, as they were).
+    fn all_pair_bounds(self) -> bool {
+        self == Formulation::Reduced
+    }
+
     /// Restriction solves one repair may spend: degree-1 restrictions
     /// cost a third, so the reduced form affords twice as many (on
     /// paper-exp1 North the move that reaches the baseline's path was the
@@ -563,6 +570,25 @@ pub fn solve_restriction_formulated(
     restrict(p, &path_net(p, path, None)?, f, &mut 0)
 }
 
+/// The lower bound rounding and repair compare a candidate path with
+/// before solving it (set indices, source to target; see
+/// `rounding::path_bound`): at most its restriction's cost, in
+/// microseconds. None if the path cannot be flown in time (or is not a
+/// path of the pruned graph): its restriction is then infeasible.
+pub fn path_lower_bound(p: &GcsProblem, path: &[usize]) -> Option<f64> {
+    p.validate().ok()?;
+    let net = relaxation_net(p)?;
+    let local: Vec<usize> = (path.iter())
+        .map(|g| net.ids.binary_search(g).ok())
+        .collect::<Option<_>>()?;
+    if !net.sources.contains(local.first()?) {
+        return None;
+    }
+    let w = p.params();
+    let fg = flow_graph(p, &net, None);
+    rounding::path_bound(&fg, &local, w.w_time, w.w_dist, true)
+}
+
 /// Size of the relaxation SOCP after pruning (None: no source→target walk
 /// or invalid problem).
 pub fn relaxation_size(p: &GcsProblem) -> Option<ModelSize> {
@@ -707,7 +733,7 @@ fn repair(
             .into_iter()
             .filter(|c| seen.insert(c.clone()))
             .map(|c| {
-                let b = rounding::path_bound(fg, &c, w.w_time, w.w_dist);
+                let b = rounding::path_bound(fg, &c, w.w_time, w.w_dist, f.all_pair_bounds());
                 (b.unwrap_or(f64::INFINITY), c)
             })
             .collect();
@@ -865,6 +891,38 @@ struct Search {
     best: Option<(f64, Vec<usize>, Curves)>,
 }
 
+/// `net` with its junction and target boxes, and the relaxation's flows
+/// (all 0 without one).
+fn flow_graph(
+    p: &GcsProblem,
+    net: &Net,
+    flows: Option<(&formulation::Built, &[f64])>,
+) -> rounding::FlowGraph {
+    let nv = net.sets.len();
+    let flow = |e: Option<&socp::Expr>| flows.zip(e).map_or(0.0, |((_, x), e)| e.eval(x));
+    let built = flows.map(|f| f.0);
+    let mut fg = rounding::FlowGraph {
+        out: vec![Vec::new(); nv],
+        to_target: vec![None; nv],
+        source: net.source_point,
+        t0: net.source_point[3],
+        min_dwell: p.order as f64 * p.min_dt,
+        max_speed: p.max_speed,
+        sources: (net.sources.iter().enumerate())
+            .map(|(k, &v)| (v, flow(built.map(|b| &b.flow_source[k]))))
+            .collect(),
+    };
+    for (k, e) in net.edges.iter().enumerate() {
+        let f = flow(built.map(|b| &b.flow_edge[k]));
+        fg.out[e.u].push((e.v, f, e.junction.axis_box()));
+    }
+    for (k, (v, q)) in net.targets.iter().enumerate() {
+        let f = flow(built.map(|b| &b.flow_target[k]));
+        fg.to_target[*v] = Some((f, q.axis_box()));
+    }
+    fg
+}
+
 /// One relaxation of `net` (`loose`: see [`Formulation::relaxation`]),
 /// rounded with escalation; `r` is the empty result to fill (its
 /// `lower_bound`, a bound already known, is kept if larger).
@@ -912,28 +970,7 @@ fn solve_net(
     }
     r.lower_bound = r.lower_bound.max(floor);
     let t2 = Instant::now();
-    let x = &sol.x;
-    let nv = net.sets.len();
-    let mut fg = rounding::FlowGraph {
-        out: vec![Vec::new(); nv],
-        to_target: vec![None; nv],
-        source: net.source_point,
-        t0: net.source_point[3],
-        min_dwell: p.order as f64 * p.min_dt,
-        max_speed: p.max_speed,
-        sources: net
-            .sources
-            .iter()
-            .zip(&built.flow_source)
-            .map(|(&v, f)| (v, f.eval(x)))
-            .collect(),
-    };
-    for (e, f) in net.edges.iter().zip(&built.flow_edge) {
-        fg.out[e.u].push((e.v, f.eval(x), e.junction.axis_box()));
-    }
-    for ((v, q), f) in net.targets.iter().zip(&built.flow_target) {
-        fg.to_target[*v] = Some((f.eval(x), q.axis_box()));
-    }
+    let fg = flow_graph(p, net, Some((&built, &sol.x)));
     let mut paths: Vec<Vec<usize>> = Vec::new();
     let Search { seen, best } = search;
     if let Some(g) = rounding::walk(&fg, None) {
@@ -960,7 +997,7 @@ fn solve_net(
         let mut batch: Vec<(f64, &Vec<usize>)> = paths[solved..]
             .iter()
             .map(|l| {
-                let b = rounding::path_bound(&fg, l, w.w_time, w.w_dist);
+                let b = rounding::path_bound(&fg, l, w.w_time, w.w_dist, f.all_pair_bounds());
                 (b.unwrap_or(f64::INFINITY), l)
             })
             .collect();

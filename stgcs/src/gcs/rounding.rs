@@ -142,36 +142,53 @@ pub(crate) fn walk(g: &FlowGraph, mut rng: Option<&mut ChaCha8Rng>) -> Option<Ve
 }
 
 /// A lower bound on the restriction cost of `path` (local vertices, source
-/// to target), or None if the path cannot be flown in time. Between
-/// consecutive junctions the trajectory covers at least the distance of
-/// their boxes, at most at `max_speed`, and each curve lasts at least
-/// `min_dwell`; every junction and the target must be reached before their
-/// boxes close. So T ≥ the chained earliest arrival and the length ≥ the
-/// chained box distances, and cost ≥ w_t T + w_d L (smoothness ≥ 0).
-/// Microseconds against milliseconds for a restriction solve: rounding and
-/// repair skip a candidate whose bound cannot beat the best cost found.
-pub(crate) fn path_bound(g: &FlowGraph, path: &[usize], w_time: f64, w_dist: f64) -> Option<f64> {
+/// to target), or None if the path cannot be flown in time. The trajectory
+/// passes the source, the junctions and the target in order; between any
+/// two of them, i before j, it covers at least their boxes' distance, at
+/// most at `max_speed`, in j − i curves of at least `min_dwell` each, and
+/// it reaches each one before its box closes. So the earliest arrival and
+/// the length to each are bounded by a longest-path recursion over all
+/// earlier ones, not only the previous one (consecutive junction boxes
+/// often touch: a time-split set's junction is the whole box), and cost ≥
+/// w_t T + w_d L (smoothness ≥ 0). Microseconds against a millisecond for
+/// a restriction solve: rounding and repair skip a candidate whose bound
+/// cannot beat the best cost found.
+///
+/// `all_pairs = false` recurses over the previous one only (the chained
+/// bound of the planner before, kept for the benchmark's baselines).
+pub(crate) fn path_bound(
+    g: &FlowGraph,
+    path: &[usize],
+    w_time: f64,
+    w_dist: f64,
+    all_pairs: bool,
+) -> Option<f64> {
     const TOL: f64 = 1e-7;
-    let (mut t, mut len) = (g.t0, 0.0);
-    let mut entry: Region = (g.source, g.source);
     let last = *path.last()?;
-    let mut step = |t: &mut f64, entry: &mut Region, next: &Region| {
-        let d = gap(entry, next);
-        len += d;
-        *t = (*t + g.min_dwell.max(d / g.max_speed)).max(next.0[3]);
-        *entry = *next;
-        *t <= next.1[3] + TOL
-    };
+    let mut boxes: Vec<Region> = Vec::with_capacity(path.len() + 1);
+    boxes.push((g.source, g.source));
     for w in path.windows(2) {
-        let j = g.out[w[0]].iter().find(|e| e.0 == w[1])?.2;
-        if !step(&mut t, &mut entry, &j) {
+        boxes.push(g.out[w[0]].iter().find(|e| e.0 == w[1])?.2);
+    }
+    boxes.push(g.to_target.get(last)?.as_ref()?.1);
+    // (earliest time, least length) at each box.
+    let mut at: Vec<(f64, f64)> = Vec::with_capacity(boxes.len());
+    at.push((g.t0, 0.0));
+    for (j, bj) in boxes.iter().enumerate().skip(1) {
+        let (mut t, mut len) = (bj.0[3], 0.0f64);
+        let from = if all_pairs { 0 } else { j - 1 };
+        for (i, (bi, &(ti, li))) in boxes.iter().zip(&at).enumerate().skip(from) {
+            let d = gap(bi, bj);
+            let curves = (j - i) as f64;
+            t = t.max(ti + (curves * g.min_dwell).max(d / g.max_speed));
+            len = len.max(li + d);
+        }
+        if t > bj.1[3] + TOL {
             return None;
         }
+        at.push((t, len));
     }
-    let tb = g.to_target.get(last)?.as_ref()?.1;
-    if !step(&mut t, &mut entry, &tb) {
-        return None;
-    }
+    let (t, len) = *at.last()?;
     Some(w_time * (t - g.t0) + w_dist * len)
 }
 
