@@ -120,6 +120,25 @@ impl RoguePublisher {
     }
 }
 
+impl RoguePublisher {
+    /// Declares a liveliness token on `key`, alive until the returned
+    /// token is dropped (before this session).
+    pub fn declare_token(
+        &self,
+        key: &str,
+    ) -> Result<zenoh::liveliness::LivelinessToken, HarnessError> {
+        let Some(s) = self.session.as_ref() else {
+            return Err(HarnessError::Zenoh("closed".into()));
+        };
+        self.rt.block_on(async {
+            tokio::time::timeout(LIMIT, s.liveliness().declare_token(key).into_future())
+                .await
+                .map_err(|_| HarnessError::Timeout("declare token"))?
+                .map_err(|e| HarnessError::Zenoh(e.to_string()))
+        })
+    }
+}
+
 impl Drop for RoguePublisher {
     fn drop(&mut self) {
         if let Some(s) = self.session.take() {

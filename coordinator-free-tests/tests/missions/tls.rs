@@ -10,6 +10,8 @@
 use super::common::*;
 use super::forgery::forgeries;
 use agent::{AgentResult, Identity, InputLimits, Keys, TransportKind};
+use std::collections::BTreeSet;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 /// Latest agreement among the agents (s).
@@ -163,4 +165,97 @@ fn agent_1s_certificate_cannot_publish_on_agent_2s_key() -> anyhow::Result<()> {
     let res = judge(m, &base, sent);
     drop((as_1, as_observer));
     res
+}
+
+/// Liveliness tokens are under the access control too: agent 1's
+/// certificate cannot declare agent 2's token (a forged `alive/2` would
+/// keep a dead agent 2 "present", so its tasks would never be re-auctioned).
+/// The receiving side is a session configured exactly as agent 0's
+/// (`agent::zenoh_config`: mTLS and the ACL), on agent 0's port; the same
+/// rogue session's own token `alive/1` must arrive, so the channel works
+/// and the absence of `alive/2` is the access control's doing.
+#[test]
+fn agent_1s_certificate_cannot_declare_agent_2s_liveliness_token() -> anyhow::Result<()> {
+    let m = Mission::start("tls-token", &fixture("rogue.toml"))?;
+    let cfg = agent::Args {
+        config: m.config.clone(),
+        id: 0,
+        out: Some(m.out.join("receiver")),
+        netem: None,
+        keys: Some(m.keys.clone()),
+        insecure: false,
+        listen: Some(m.endpoints()[0].clone()),
+        connect: Vec::new(),
+        timeout: 30.0,
+        split_after: 8.0,
+        linger: 2.0,
+        threads: None,
+    }
+    .into_config()?;
+    let keys = Keys::new(&m.scenario.mission.name);
+    let seen: Arc<Mutex<BTreeSet<String>>> = Arc::default();
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()?;
+    let sink = seen.clone();
+    let (receiver, subscriber) = rt.block_on(async {
+        tokio::time::timeout(LIMIT, async {
+            let s = zenoh::open(agent::zenoh_config(&cfg)?)
+                .await
+                .map_err(|e| anyhow::anyhow!("open: {e}"))?;
+            let sub = s
+                .liveliness()
+                .declare_subscriber(keys.alive_all())
+                .callback(move |sample| {
+                    if sample.kind() == zenoh::sample::SampleKind::Put {
+                        let key = sample.key_expr().as_str().to_string();
+                        sink.lock().expect("seen").insert(key);
+                    }
+                })
+                .await
+                .map_err(|e| anyhow::anyhow!("liveliness subscriber: {e}"))?;
+            anyhow::Ok((s, sub))
+        })
+        .await
+        .map_err(|_| anyhow::anyhow!("receiver did not open within {LIMIT:?}"))?
+    })?;
+    let as_1 = RoguePublisher::connect_as(
+        &m.endpoints()[..1],
+        &Credentials::Identity(m.key_files(Identity::Agent(1))),
+    )?;
+    let own = as_1.declare_token(&keys.alive(1))?;
+    let forged = as_1.declare_token(&keys.alive(2))?;
+    let has = |k: &str| seen.lock().expect("seen").contains(k);
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while !has(&keys.alive(1)) {
+        assert!(
+            Instant::now() < deadline,
+            "agent 1's own token did not arrive within 10 s (links: {})",
+            as_1.peers()?
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // The forged token was declared right after the real one, on the same link.
+    std::thread::sleep(Duration::from_secs(1));
+    let got: Vec<String> = seen.lock().expect("seen").iter().cloned().collect();
+    eprintln!("cfst: tls-token: tokens seen by the receiver: {got:?}");
+    assert!(
+        !has(&keys.alive(2)),
+        "a token on alive/2 from agent 1's certificate got through: {got:?}"
+    );
+    drop((own, forged, as_1));
+    rt.block_on(async {
+        let _ = tokio::time::timeout(
+            LIMIT,
+            std::future::IntoFuture::into_future(subscriber.undeclare()),
+        )
+        .await;
+        let _ = tokio::time::timeout(
+            LIMIT,
+            std::future::IntoFuture::into_future(receiver.close()),
+        )
+        .await;
+    });
+    Ok(())
 }
