@@ -836,7 +836,7 @@ pub fn solve_formulated(
     );
     // Only where more rounding helped: when more paths from the same flows
     // found nothing cheaper, the gap is the relaxation's, and another
-    // relaxation's flows rarely do better (city legs: 1 in ~60).
+    // relaxation's flows rarely do better (city legs: 1 in ~100).
     let helped = match st.round_costs.as_slice() {
         [first, .., last] => last < first,
         _ => false,
