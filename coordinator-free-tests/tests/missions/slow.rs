@@ -8,9 +8,11 @@ use agent::AgentStatus;
 use std::time::{Duration, Instant};
 
 const CITY: &str = "city-slow-first-bids.toml";
-/// Below the slowest first bundle: an agent deaf while it plans would be
-/// declared unreachable by the others.
-const SPLIT_AFTER: f64 = 2.0;
+/// Below the slowest first bundle (1.5-2.1 s here on 17 Dec; it was 2 s
+/// until the planner got faster and the slowest bids came at 1.7 s): an
+/// agent deaf while it plans would be declared unreachable by the others.
+/// Still 10 heartbeats (100 ms).
+const SPLIT_AFTER: f64 = 1.0;
 
 #[test]
 fn slow_first_bids_nobody_unreachable_all_done() -> anyhow::Result<()> {
@@ -49,7 +51,8 @@ fn slow_first_bids_nobody_unreachable_all_done() -> anyhow::Result<()> {
 #[test]
 fn timeout_is_honoured_mid_solve() -> anyhow::Result<()> {
     let mut m = Mission::start("city-timeout", &fixture(CITY))?;
-    let timeout = 1.5;
+    // Before the slowest first bundle (see SPLIT_AFTER).
+    let timeout = 1.0;
     m.agent_timeout = timeout;
     m.spawn_all()?;
     let exits = m.wait_all(LIMIT)?;
