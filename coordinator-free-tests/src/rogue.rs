@@ -118,9 +118,7 @@ impl RoguePublisher {
                 .map_err(|e| HarnessError::Zenoh(e.to_string()))
         })
     }
-}
 
-impl RoguePublisher {
     /// Declares a liveliness token on `key`, alive until the returned
     /// token is dropped (before this session).
     pub fn declare_token(

@@ -572,8 +572,9 @@ pub fn solve_restriction_formulated(
 
 /// The lower bound rounding and repair compare a candidate path with
 /// before solving it (set indices, source to target; see
-/// `rounding::path_bound`): at most its restriction's cost, in
-/// microseconds. None if the path cannot be flown in time (or is not a
+/// `rounding::path_bound`): at most its restriction's cost. Inside a solve
+/// it takes microseconds; this entry point also prunes the graph first,
+/// once per call. None if the path cannot be flown in time (or is not a
 /// path of the pruned graph): its restriction is then infeasible.
 pub fn path_lower_bound(p: &GcsProblem, path: &[usize]) -> Option<f64> {
     p.validate().ok()?;
