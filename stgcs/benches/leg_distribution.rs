@@ -3,16 +3,20 @@
 //! starts to every task; prints the median, 95th percentile and max of the
 //! whole leg (pruning, relaxation, rounding), with the sets and edges of
 //! the solved graphs, and the worst legs, in the same run for the baseline
-//! (full-order programs: the planner before issue 12's speed work), the
-//! previous default (restrictions reduced) and the current planner (both
-//! programs reduced), then their costs against the baseline leg by leg.
+//! (full-order programs on the graph split altitude first: the planner
+//! before issue 12's speed work), the previous default (both programs
+//! reduced, same graph: the planner of 17 Dec) and the current planner
+//! (time-then-largest facet splitting, one flow variable per set), then
+//! their costs against the baseline leg by leg.
 //! `cargo bench -p stgcs --bench leg_distribution [-- /abs/WORLD.toml ...]`.
 //! Targets (issue 12): median <= 30 ms, p95 <= 200 ms, max <= 1 s.
 
 use std::sync::Arc;
 use std::time::Instant;
 
-use stgcs::{Departure, Formulation, PlanStatus, Planner, PlannerSettings, Target, WorldGraph};
+use stgcs::{
+    Departure, FacetOrder, Formulation, PlanStatus, Planner, PlannerSettings, Target, WorldGraph,
+};
 
 fn pct(v: &[f64], q: f64) -> f64 {
     let i = ((v.len() as f64 - 1.0) * q).round() as usize;
@@ -42,14 +46,19 @@ fn main() {
     for path in worlds {
         let sc = scenario::Scenario::load(&path).expect("scenario");
         let mut costs: Vec<Vec<(String, f64)>> = Vec::new();
-        let mut graphs: Vec<(f64, Arc<WorldGraph>)> = Vec::new();
-        for (mode, formulation) in [
-            ("baseline (full-order programs)", Formulation::FullOrder),
+        let mut graphs: Vec<(f64, FacetOrder, Arc<WorldGraph>)> = Vec::new();
+        for (mode, formulation, order) in [
             (
-                "previous (reduced restrictions)",
-                Formulation::ReducedRestrictions,
+                "baseline (full-order programs)",
+                Formulation::FullOrder,
+                FacetOrder::TimeAltitudeLargest,
             ),
-            ("current (both reduced)", Formulation::default()),
+            (
+                "previous (both reduced, altitude-first splitting)",
+                Formulation::Reduced,
+                FacetOrder::TimeAltitudeLargest,
+            ),
+            ("current", Formulation::Reduced, FacetOrder::default()),
         ] {
             let mut times = Vec::new();
             let mut rows = Vec::new();
@@ -57,11 +66,11 @@ fn main() {
             let mut cost = Vec::new();
             for a in 0..sc.agents.len().min(AGENTS) {
                 let r = sc.agents[a].radius;
-                let g = match graphs.iter().find(|(gr, _)| *gr == r) {
-                    Some((_, g)) => g.clone(),
+                let g = match graphs.iter().find(|(gr, o, _)| *gr == r && *o == order) {
+                    Some((_, _, g)) => g.clone(),
                     None => {
-                        let g = Arc::new(WorldGraph::build(&sc, r).unwrap());
-                        graphs.push((r, g.clone()));
+                        let g = Arc::new(WorldGraph::build_with(&sc, r, order).unwrap());
+                        graphs.push((r, order, g.clone()));
                         g
                     }
                 };
@@ -124,7 +133,7 @@ fn main() {
             ns.sort();
             let mut ne = edges.clone();
             ne.sort();
-            let g = &graphs[0].1;
+            let g = &graphs.iter().find(|(_, o, _)| *o == order).unwrap().2;
             println!(
                 "{} [{mode}]: graph {} sets {} contacts (built {:.0} ms); {} legs, {} solved; leg ms median {:.1} p95 {:.1} max {:.1}; solved-graph sets median {} max {}, edges median {} max {}",
                 sc.mission.name,

@@ -13,11 +13,22 @@ fn main() {
     for agent in 0..sc.agents.len().min(na) {
         let g = Arc::new(WorldGraph::build(&sc, sc.agents[agent].radius).expect("graph"));
         let p = Planner::new(g, PlannerSettings::from_scenario(&sc, agent)).expect("planner");
-        let dep = Departure {
+        let mut dep = Departure {
             position: sc.agents[agent].start,
             time: 0.0,
         };
+        if let Some(from) = a.get(3) {
+            let ti = &sc.tasks[sc.task_index(from).expect("FROM_TASK")];
+            let first = p.plan(&dep, &Target::from_task(ti));
+            dep = Departure {
+                position: Target::from_task(ti).position_at(first.arrival_time),
+                time: first.arrival_time + ti.duration,
+            };
+        }
         for t in &sc.tasks {
+            if a.get(3) == Some(&t.name) {
+                continue;
+            }
             let t0 = Instant::now();
             let leg = p.plan_with_problem(&dep, &Target::from_task(t));
             let ms = t0.elapsed().as_secs_f64() * 1e3;

@@ -8,8 +8,8 @@
 //! 2. Each box is lifted to box × [0, horizon].
 //! 3. Each inflated moving obstacle O = {hₖ : aₖ·x ≤ bₖ} is subtracted from
 //!    every set C it meets with positive measure by facet splitting:
-//!    C \ O = ⋃ₖ C ∩ {h_j, j < k kept} ∩ {aₖ·x ≥ bₖ}, facets taken greedily
-//!    largest piece first; pieces with Chebyshev radius below [`THIN`] are
+//!    C \ O = ⋃ₖ C ∩ {h_j, j < k kept} ∩ {aₖ·x ≥ bₖ}, time facets first,
+//!    then greedily the largest piece ([`FacetOrder`]); pieces with Chebyshev radius below [`THIN`] are
 //!    dropped (and their facet is then not imposed on later pieces, so the
 //!    only space lost is inside those thin pieces).
 //! 4. Two sets are in contact when they share a facet hyperplane
@@ -21,6 +21,22 @@ use crate::world::{InflatedWorld, MovingBox};
 
 /// Pieces and contacts thinner than this (m, Chebyshev radius in 4D/3D) are dropped.
 pub(crate) const THIN: f64 = 1e-4;
+
+/// Which facet of a moving obstacle splits a set first (step 3).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum FacetOrder {
+    /// Time facets, then the largest piece (by Chebyshev radius). The
+    /// default since 17 Dec: a piece beside an obstacle's sweep keeps its
+    /// full height, so later obstacles split fewer sets (paper-exp1: 261
+    /// sets, and the start → North leg's pruned graph 82 sets / 518 edges
+    /// instead of 102 / 556).
+    #[default]
+    TimeThenLargest,
+    /// Time facets, then vertical (z) ones, then the largest: the rule
+    /// before 17 Dec (altitude bands whole, but cut across every box an
+    /// obstacle's sweep touches). Kept as the benchmark's baseline.
+    TimeAltitudeLargest,
+}
 
 /// A facet contact between sets `u` and `v`; `normal` is the unit outward
 /// normal of `u` on the shared hyperplane (it points into `v`).
@@ -211,7 +227,7 @@ fn boxes_overlap(a: &([f64; 4], [f64; 4]), b: &([f64; 4], [f64; 4]), tol: f64) -
 
 /// C \ O by facet splitting (see the module docs); `None` when O does not
 /// meet C with positive measure (C is kept whole).
-fn subtract(c: &Poly4, rows: &[([f64; 4], f64)]) -> Option<Vec<Poly4>> {
+fn subtract(c: &Poly4, rows: &[([f64; 4], f64)], order: FacetOrder) -> Option<Vec<Poly4>> {
     let mut inter = c.clone();
     for (a, b) in rows {
         inter.push(*a, *b);
@@ -227,14 +243,13 @@ fn subtract(c: &Poly4, rows: &[([f64; 4], f64)]) -> Option<Vec<Poly4>> {
         // The biggest remaining piece first (fewer, larger sets).
         let mut best: Option<(usize, (u8, f64), Poly4)> = None;
         let mut dead = Vec::new();
-        // Time facets, then vertical (z) facets, are preferred: whole
-        // "before/after" and "below/above" pieces are the largest sets a
-        // flying box leaves, and they keep altitude bands in one piece.
+        // Time facets first: whole "before/after" pieces are the largest
+        // sets a box that comes and goes leaves.
         let rank = |k: usize| -> u8 {
             let a = rows[k].0;
             if a[0] == 0.0 && a[1] == 0.0 && a[2] == 0.0 {
                 0
-            } else if a[2] != 0.0 {
+            } else if a[2] != 0.0 && order == FacetOrder::TimeAltitudeLargest {
                 1
             } else {
                 2
@@ -278,7 +293,7 @@ fn subtract(c: &Poly4, rows: &[([f64; 4], f64)]) -> Option<Vec<Poly4>> {
     Some(pieces)
 }
 
-pub(crate) fn decompose(w: &InflatedWorld) -> Decomposition {
+pub(crate) fn decompose(w: &InflatedWorld, order: FacetOrder) -> Decomposition {
     let static_boxes = static_cover(w);
     let mut sets: Vec<Poly4> = Vec::new();
     // Conservative bounding boxes (a piece's box ⊆ its parent's) for prefiltering.
@@ -300,7 +315,7 @@ pub(crate) fn decompose(w: &InflatedWorld) -> Decomposition {
                 next_loose.push(lb);
                 continue;
             }
-            match subtract(&c, &rows) {
+            match subtract(&c, &rows, order) {
                 None => {
                     next.push(c);
                     next_loose.push(lb);

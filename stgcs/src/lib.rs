@@ -27,9 +27,10 @@
 //! co-reachable to the target along passable edges are kept. A solution of
 //! cost c ≤ C confirms the cap (the optimum costs ≤ c, so it lies in the
 //! capped graph and the relaxation bound is global); otherwise the cap is
-//! widened (to the best cost found, at most 1.5x per step) and the leg
-//! re-solved. The first cap is 1.05 x the obstacle-free cost (+0.05 w_t);
-//! an infeasible cap grows by 1.5x up to the window, then none.
+//! widened and the leg re-solved. The first cap is the obstacle-free cost
+//! plus the margin of a 5 % detour flown at full speed (and 0.05 w_t); the
+//! margin triples per step (or the cap goes to the best cost found when
+//! that is nearer) up to the window, then there is none.
 //!
 //! **Decisions** (where the design is silent):
 //! - The agent's centre stays in the world box shrunk by its radius (the
@@ -37,9 +38,10 @@
 //! - Pieces and contacts with a Chebyshev radius below 0.1 mm are dropped
 //!   ([`WorldGraph`] is exact up to them; the property tests skip points
 //!   within 1 mm of a boundary).
-//! - Facet splitting takes time facets first, then vertical (z) facets,
-//!   then the largest piece: altitude bands stay whole (fewer sets and
-//!   edges on the paper worlds than largest-piece-first alone).
+//! - Facet splitting takes time facets first, then the largest piece
+//!   ([`FacetOrder`]). Until 17 Dec vertical (z) facets came second, which
+//!   kept altitude bands whole but cut every box an obstacle's sweep
+//!   touched into layers, and the next obstacle cut every layer.
 //! - Every set keeps its tight bounding box as axis rows (implied, but the
 //!   solver turns them into variable bounds); other redundant rows are
 //!   removed by LP.
@@ -60,7 +62,7 @@ mod world;
 
 pub mod verify;
 
-pub use decompose::Contact;
+pub use decompose::{Contact, FacetOrder};
 pub use gcs::{
     export_json, import_json, import_result, path_lower_bound, relaxation_size, solve as gcs_solve,
     solve_escalating as gcs_solve_escalating, solve_formulated as gcs_solve_formulated,
@@ -199,6 +201,16 @@ pub struct WorldGraph {
 
 impl WorldGraph {
     pub fn build(scenario: &scenario::Scenario, radius: f64) -> Result<WorldGraph> {
+        Self::build_with(scenario, radius, FacetOrder::default())
+    }
+
+    /// [`WorldGraph::build`] with another facet-splitting rule (the
+    /// benchmark's baseline uses the one before 17 Dec).
+    pub fn build_with(
+        scenario: &scenario::Scenario,
+        radius: f64,
+        order: FacetOrder,
+    ) -> Result<WorldGraph> {
         if !radius.is_finite() || radius < 0.0 {
             return Err(StgcsError::World(format!(
                 "radius must be finite and >= 0, got {radius}"
@@ -212,7 +224,7 @@ impl WorldGraph {
                 scenario.world.min, scenario.world.max
             )));
         }
-        let d = decompose::decompose(&world);
+        let d = decompose::decompose(&world, order);
         Ok(WorldGraph {
             world,
             radius,

@@ -183,7 +183,17 @@ pub(crate) fn curve_cost(p: &Params, c: &[[f64; 4]]) -> f64 {
 /// the degree-1 form): the elevated curve's control points are then convex
 /// combinations of two points of φ·X_v, so this relaxation is at least as
 /// tight as the full-order one.
-pub(crate) fn build_edge_relaxation(net: &Net, p: &Params, exits: bool) -> Built {
+/// `vertex_flows`: each set's flow φ_v = Σ φ_in is one variable, used by
+/// the 2-cycle cuts and φ_v ≤ 1, instead of the sum repeated in each of
+/// those rows. The same program; but every cut row then held all of the
+/// set's in-flows, and the factorisation filled in around them (paper-exp1
+/// North: 23 iterations at 7.1 ms against 25 at 8.7 ms).
+pub(crate) fn build_edge_relaxation(
+    net: &Net,
+    p: &Params,
+    exits: bool,
+    vertex_flows: bool,
+) -> Built {
     // The smoothness term is left out of the relaxation: it is
     // non-negative, so the optimum stays a lower bound, and it is small (on
     // the exp1 legs the bound moved < 0.02 % and no rounded path changed)
@@ -245,6 +255,11 @@ pub(crate) fn build_edge_relaxation(net: &Net, p: &Params, exits: bool) -> Built
     }
     for v in 0..nv {
         m.eq0(phi_in[v].plus(&phi_out[v], -1.0));
+        if vertex_flows {
+            let phi = Expr::var(m.new_var());
+            m.eq0(phi.plus(&phi_in[v], -1.0));
+            phi_in[v] = phi;
+        }
         m.nonneg(Expr::constant(1.0).plus(&phi_in[v], -1.0));
     }
     two_cycle_cuts(&mut m, net, &flow_edge, &phi_in);

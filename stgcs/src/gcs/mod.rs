@@ -313,8 +313,10 @@ impl GcsProblem {
     /// without the exit rows (the second opinion, see [`solve_formulated`]).
     fn relaxation(&self, net: &Net, f: Formulation, loose: bool) -> formulation::Built {
         match f {
-            Formulation::Reduced => build_edge_relaxation(net, &self.program_params(f), !loose),
-            _ => build_edge_relaxation(net, &self.params(), false),
+            Formulation::Reduced => {
+                build_edge_relaxation(net, &self.program_params(f), !loose, true)
+            }
+            _ => build_edge_relaxation(net, &self.params(), false, false),
         }
     }
 
@@ -493,10 +495,13 @@ const BOUND_SLACK: f64 = 1e-5;
 /// in fewer iterations than 1e-8 takes (exp1 North: 43 against 55), and
 /// its flows round as well (benchmark legs: geometric mean cost against
 /// the baseline 0.9991-0.9995 at either accuracy). The bound's margin
-/// stays ten times the gap tolerance.
+/// stays ten times the gap tolerance. Feasibility to 1e-7: with one flow
+/// variable per set, 1e-6 let a random leg's bound come out 1.2e-5
+/// relative above its (straight-line, optimal) cost; 1e-7 costs no
+/// measurable time on exp1.
 const RELAX_TOL_REDUCED: Tolerances = Tolerances {
     gap: 1e-6,
-    feas: 1e-6,
+    feas: 1e-7,
 };
 
 const RELAX_TOL: Tolerances = Tolerances {
