@@ -47,6 +47,20 @@ fn main() {
                 pl.cost,
                 pl.lower_bound.unwrap_or(f64::NAN)
             );
+            if leg.attempts.len() > 1 {
+                for at in &leg.attempts {
+                    println!(
+                        "    cap {:.4}: {} sets {} edges, {:?}, cost {:.4} lb {:.4}, {:.1} ms",
+                        at.cap,
+                        at.num_sets,
+                        at.num_edges,
+                        at.status,
+                        at.cost,
+                        at.lower_bound,
+                        at.solve_ms
+                    );
+                }
+            }
         }
     }
     println!("total {total:.0} ms: relaxation {relax:.0}, rounding {round:.0}");

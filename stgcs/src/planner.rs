@@ -136,6 +136,13 @@ const EPS: f64 = 1e-6;
 /// which rounding gets one more round with a larger budget.
 const ROUNDING_GAP: f64 = 0.02;
 
+/// A solution at most this much (relative) above the cost cap ends the cap
+/// loop: a wider graph could add only trajectories dearer than the cap.
+/// Before 17 Dec the cap was always widened to the solution's cost and the
+/// leg solved again, on a graph often identical (city-20x60: 31 of 180
+/// legs took two caps, street-13's second one 0.08 % wider at 243 ms).
+const CAP_NEAR: f64 = 1e-3;
+
 /// (cost, world-graph set path, control points).
 type Best = (f64, Vec<usize>, Vec<Vec<[f64; 4]>>);
 
@@ -400,9 +407,11 @@ impl Planner {
                 }
             }
             if let Some(b) = best.as_ref() {
-                if b.0 <= cap * (1.0 + 1e-9) {
-                    // The optimum costs <= b.0 <= cap, so it lies in this
-                    // capped graph: its relaxation bound is global.
+                if b.0 <= cap * (1.0 + CAP_NEAR) {
+                    // Every trajectory of cost <= cap lies in this capped
+                    // graph, so min(its relaxation bound, cap) is a global
+                    // bound; and a wider graph adds only trajectories dearer
+                    // than the cap, at most CAP_NEAR cheaper than b.0.
                     if lb.is_finite() {
                         leg.plan.lower_bound = Some(lb.min(cap));
                         leg.plan.bound_source = Some(BoundSource::Relaxation);
