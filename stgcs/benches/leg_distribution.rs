@@ -4,10 +4,10 @@
 //! whole leg (pruning, relaxation, rounding), with the sets and edges of
 //! the solved graphs, and the worst legs, in the same run for the baseline
 //! (full-order programs on the graph split altitude first: the planner
-//! before issue 12's speed work), the previous default (both programs
-//! reduced, same graph: the planner of 17 Dec) and the current planner
-//! (time-then-largest facet splitting, one flow variable per set), then
-//! their costs against the baseline leg by leg.
+//! before issue 12's speed work), the current programs on that same graph
+//! (the facet splitting before 17 Dec) and the current planner (of two
+//! splitting rules the one with fewer sets), then their costs against the
+//! baseline leg by leg.
 //! `cargo bench -p stgcs --bench leg_distribution [-- /abs/WORLD.toml ...]`.
 //! Targets (issue 12): median <= 30 ms, p95 <= 200 ms, max <= 1 s.
 
@@ -54,7 +54,7 @@ fn main() {
                 FacetOrder::TimeAltitudeLargest,
             ),
             (
-                "previous (both reduced, altitude-first splitting)",
+                "previous (current programs, altitude-first splitting)",
                 Formulation::Reduced,
                 FacetOrder::TimeAltitudeLargest,
             ),

@@ -25,16 +25,21 @@ pub(crate) const THIN: f64 = 1e-4;
 /// Which facet of a moving obstacle splits a set first (step 3).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub enum FacetOrder {
-    /// Time facets, then the largest piece (by Chebyshev radius). The
-    /// default since 17 Dec: a piece beside an obstacle's sweep keeps its
-    /// full height, so later obstacles split fewer sets (paper-exp1: 261
-    /// sets, and the start → North leg's pruned graph 82 sets / 518 edges
-    /// instead of 102 / 556).
+    /// Both rules below, and the one that leaves fewer sets (ties: time
+    /// then largest), as the static cover keeps the best of its six axis
+    /// orders. The default since 17 Dec.
     #[default]
+    Fewest,
+    /// Time facets, then the largest piece (by Chebyshev radius): a piece
+    /// beside an obstacle's sweep keeps its full height, so later obstacles
+    /// split fewer sets (paper-exp1: 261 sets against 276, and the start →
+    /// North leg's pruned graph 82 sets / 518 edges against 102 / 556).
     TimeThenLargest,
     /// Time facets, then vertical (z) ones, then the largest: the rule
-    /// before 17 Dec (altitude bands whole, but cut across every box an
-    /// obstacle's sweep touches). Kept as the benchmark's baseline.
+    /// before 17 Dec (altitude bands whole, cut across every box an
+    /// obstacle's sweep touches). Street traffic under rooftops is split
+    /// well by it (city-20x60: 256 sets against 259, legs' p95 188 against
+    /// 204 ms).
     TimeAltitudeLargest,
 }
 
@@ -293,12 +298,18 @@ fn subtract(c: &Poly4, rows: &[([f64; 4], f64)], order: FacetOrder) -> Option<Ve
     Some(pieces)
 }
 
-pub(crate) fn decompose(w: &InflatedWorld, order: FacetOrder) -> Decomposition {
-    let static_boxes = static_cover(w);
+/// Step 3: the static boxes lifted over the horizon, minus every moving
+/// obstacle, with conservative bounding boxes (a piece's box ⊆ its
+/// parent's) for prefiltering.
+#[allow(clippy::type_complexity)]
+fn split_moving(
+    w: &InflatedWorld,
+    static_boxes: &[([f64; 3], [f64; 3])],
+    order: FacetOrder,
+) -> (Vec<Poly4>, Vec<([f64; 4], [f64; 4])>) {
     let mut sets: Vec<Poly4> = Vec::new();
-    // Conservative bounding boxes (a piece's box ⊆ its parent's) for prefiltering.
     let mut loose: Vec<([f64; 4], [f64; 4])> = Vec::new();
-    for (a, b) in &static_boxes {
+    for (a, b) in static_boxes {
         let lo = [a[0], a[1], a[2], 0.0];
         let hi = [b[0], b[1], b[2], w.horizon];
         sets.push(Poly4::from_box(lo, hi));
@@ -331,6 +342,23 @@ pub(crate) fn decompose(w: &InflatedWorld, order: FacetOrder) -> Decomposition {
         sets = next;
         loose = next_loose;
     }
+    (sets, loose)
+}
+
+pub(crate) fn decompose(w: &InflatedWorld, order: FacetOrder) -> Decomposition {
+    let static_boxes = static_cover(w);
+    let (mut sets, loose) = match order {
+        FacetOrder::Fewest => {
+            let a = split_moving(w, &static_boxes, FacetOrder::TimeThenLargest);
+            let b = split_moving(w, &static_boxes, FacetOrder::TimeAltitudeLargest);
+            if b.0.len() < a.0.len() {
+                b
+            } else {
+                a
+            }
+        }
+        o => split_moving(w, &static_boxes, o),
+    };
     let mut bboxes = Vec::with_capacity(sets.len());
     for (s, lb) in sets.iter_mut().zip(&loose) {
         let bb = s.bounding_box().unwrap_or(*lb);

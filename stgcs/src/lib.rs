@@ -27,7 +27,9 @@
 //! co-reachable to the target along passable edges are kept. A solution of
 //! cost c ≤ C confirms the cap (the optimum costs ≤ c, so it lies in the
 //! capped graph and the relaxation bound is global); otherwise the cap is
-//! widened and the leg re-solved. The first cap is the obstacle-free cost
+//! widened and the leg re-solved, unless c ≤ 1.001 C (a wider graph adds
+//! only trajectories dearer than C, and min(bound, C) is global anyway).
+//! The first cap is the obstacle-free cost
 //! plus the margin of a 5 % detour flown at full speed (and 0.05 w_t); the
 //! margin triples per step (or the cap goes to the best cost found when
 //! that is nearer) up to the window, then there is none.
@@ -38,10 +40,11 @@
 //! - Pieces and contacts with a Chebyshev radius below 0.1 mm are dropped
 //!   ([`WorldGraph`] is exact up to them; the property tests skip points
 //!   within 1 mm of a boundary).
-//! - Facet splitting takes time facets first, then the largest piece
-//!   ([`FacetOrder`]). Until 17 Dec vertical (z) facets came second, which
-//!   kept altitude bands whole but cut every box an obstacle's sweep
-//!   touched into layers, and the next obstacle cut every layer.
+//! - Facet splitting takes time facets first, then either the largest
+//!   piece or vertical (z) facets before it: both are built and the one
+//!   with fewer sets is kept ([`FacetOrder`]). Until 17 Dec it was always
+//!   z second, which cut every box an obstacle's sweep touched into layers,
+//!   and the next obstacle cut every layer (paper-exp1).
 //! - Every set keeps its tight bounding box as axis rows (implied, but the
 //!   solver turns them into variable bounds); other redundant rows are
 //!   removed by LP.

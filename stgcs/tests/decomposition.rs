@@ -168,3 +168,28 @@ fn bad_radius_is_an_error() {
     assert!(WorldGraph::build(&sc, -1.0).is_err());
     assert!(WorldGraph::build(&sc, 1000.0).is_err());
 }
+
+/// Both facet-splitting rules cover the free space exactly, and the
+/// default keeps the one with fewer sets (random worlds, where either can
+/// win).
+#[test]
+fn both_splitting_rules_are_exact_and_the_default_has_fewer_sets() {
+    use stgcs::FacetOrder;
+    let (mut z_won, mut largest_won) = (0, 0);
+    for seed in 0..6 {
+        let sc = random_world(seed);
+        let r = sc.agents[0].radius;
+        let build = |o| WorldGraph::build_with(&sc, r, o).expect("graph");
+        let (a, z) = (
+            build(FacetOrder::TimeThenLargest),
+            build(FacetOrder::TimeAltitudeLargest),
+        );
+        check_exact_in(&sc, &a, 1_000, 200 + seed);
+        check_exact_in(&sc, &z, 1_000, 300 + seed);
+        let d = WorldGraph::build(&sc, r).expect("graph");
+        assert_eq!(d.num_sets(), a.num_sets().min(z.num_sets()), "seed {seed}");
+        z_won += (z.num_sets() < a.num_sets()) as usize;
+        largest_won += (a.num_sets() < z.num_sets()) as usize;
+    }
+    eprintln!("fewer sets: time-then-largest {largest_won}, altitude first {z_won} of 6");
+}
