@@ -8,7 +8,8 @@
 //! (the facet splitting before 17 Dec) and the current planner (of two
 //! splitting rules the one with fewer sets), then their costs against the
 //! baseline leg by leg.
-//! `cargo bench -p stgcs --bench leg_distribution [-- /abs/WORLD.toml ...]`.
+//! Each leg is timed three times, its median kept (plans are checked
+//! identical). `cargo bench -p stgcs --bench leg_distribution [-- /abs/WORLD.toml ...]`.
 //! Targets (issue 12): median <= 30 ms, p95 <= 200 ms, max <= 1 s.
 
 use std::sync::Arc;
@@ -43,6 +44,8 @@ fn main() {
     };
     // At most this many agents' starts per world (the first ones).
     const AGENTS: usize = 3;
+    // Timings per leg; the median is the leg's time.
+    const REPEATS: usize = 3;
     for path in worlds {
         let sc = scenario::Scenario::load(&path).expect("scenario");
         let mut costs: Vec<Vec<(String, f64)>> = Vec::new();
@@ -109,9 +112,28 @@ fn main() {
                     }
                 }
                 for (name, dep, target) in queries {
-                    let t0 = Instant::now();
-                    let leg = p.plan_with_problem(&dep, &target);
-                    let ms = t0.elapsed().as_secs_f64() * 1e3;
+                    // Each leg is planned REPEATS times (the plans are
+                    // deterministic) and its time is the median: on this
+                    // shared machine single timings moved by 10-25 %.
+                    let mut runs = Vec::with_capacity(REPEATS);
+                    let mut leg = None;
+                    for _ in 0..REPEATS {
+                        let t0 = Instant::now();
+                        let l = p.plan_with_problem(&dep, &target);
+                        runs.push(t0.elapsed().as_secs_f64() * 1e3);
+                        if let Some(prev) = &leg {
+                            let prev: &stgcs::LegSolve = prev;
+                            assert_eq!(
+                                prev.plan.cost.to_bits(),
+                                l.plan.cost.to_bits(),
+                                "{name}: not deterministic"
+                            );
+                        }
+                        leg = Some(l);
+                    }
+                    let leg = leg.unwrap();
+                    runs.sort_by(f64::total_cmp);
+                    let ms = runs[REPEATS / 2];
                     times.push(ms);
                     sets.push(leg.plan.num_sets);
                     edges.push(leg.plan.num_edges);
