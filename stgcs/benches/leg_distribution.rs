@@ -94,14 +94,8 @@ fn main() {
                     .collect();
                 if sc.tasks.len() <= 4 {
                     for (i, ti) in sc.tasks.iter().enumerate() {
-                        let first = p.plan(&dep, &Target::from_task(ti));
-                        if first.status != PlanStatus::Solved {
+                        let Some(from) = p.departure_after(&dep, ti) else {
                             continue;
-                        }
-                        let at = first.arrival_time + ti.duration;
-                        let from = Departure {
-                            position: Target::from_task(ti).position_at(first.arrival_time),
-                            time: at,
                         };
                         for (j, tj) in sc.tasks.iter().enumerate() {
                             if i != j {
@@ -116,22 +110,18 @@ fn main() {
                     // deterministic) and its time is the median: on this
                     // shared machine single timings moved by 10-25 %.
                     let mut runs = Vec::with_capacity(REPEATS);
-                    let mut leg = None;
+                    let mut legs = Vec::with_capacity(REPEATS);
                     for _ in 0..REPEATS {
                         let t0 = Instant::now();
-                        let l = p.plan_with_problem(&dep, &target);
+                        legs.push(p.plan_with_problem(&dep, &target));
                         runs.push(t0.elapsed().as_secs_f64() * 1e3);
-                        if let Some(prev) = &leg {
-                            let prev: &stgcs::LegSolve = prev;
-                            assert_eq!(
-                                prev.plan.cost.to_bits(),
-                                l.plan.cost.to_bits(),
-                                "{name}: not deterministic"
-                            );
-                        }
-                        leg = Some(l);
                     }
-                    let leg = leg.unwrap();
+                    let bits = |l: &stgcs::LegSolve| l.plan.cost.to_bits();
+                    assert!(
+                        legs.windows(2).all(|w| bits(&w[0]) == bits(&w[1])),
+                        "{name}: not deterministic"
+                    );
+                    let leg = legs.swap_remove(0);
                     runs.sort_by(f64::total_cmp);
                     let ms = runs[REPEATS / 2];
                     times.push(ms);

@@ -19,11 +19,7 @@ fn main() {
         };
         if let Some(from) = a.get(3) {
             let ti = &sc.tasks[sc.task_index(from).expect("FROM_TASK")];
-            let first = p.plan(&dep, &Target::from_task(ti));
-            dep = Departure {
-                position: Target::from_task(ti).position_at(first.arrival_time),
-                time: first.arrival_time + ti.duration,
-            };
+            dep = p.departure_after(&dep, ti).expect("a leg to FROM_TASK");
         }
         for t in &sc.tasks {
             if a.get(3) == Some(&t.name) {

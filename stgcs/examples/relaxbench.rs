@@ -1,5 +1,6 @@
-//! Times the relaxation of one leg's final problem (median of 7 solves,
-//! no rounding budget beyond the first path): `--example relaxbench --
+//! Times the relaxation of one leg's final problem (median of 7 solves;
+//! the solve time adds rounding at the problem's own budget, without
+//! escalation): `--example relaxbench --
 //! CONFIG TASK [FROM_TASK]`. A profiling aid for the slowest legs.
 use std::sync::Arc;
 use std::time::Instant;
@@ -16,18 +17,15 @@ fn main() {
     };
     if let Some(from) = a.get(3) {
         let ti = &sc.tasks[sc.task_index(from).expect("FROM_TASK")];
-        let first = p.plan(&dep, &Target::from_task(ti));
-        dep = Departure {
-            position: Target::from_task(ti).position_at(first.arrival_time),
-            time: first.arrival_time + ti.duration,
-        };
+        dep = p.departure_after(&dep, ti).expect("a leg to FROM_TASK");
     }
     let t = &sc.tasks[sc.task_index(&a[2]).expect("TASK")];
     let leg = p.plan_with_problem(&dep, &Target::from_task(t));
     let prob = leg.problem.expect("problem");
+    const RUNS: usize = 7;
     let mut times = Vec::new();
     let mut out = None;
-    for _ in 0..7 {
+    for _ in 0..RUNS {
         let t0 = Instant::now();
         let (r, st) = gcs_solve_formulated(&prob, &[], f64::INFINITY, Formulation::default());
         times.push((t0.elapsed().as_secs_f64() * 1e3, r.relaxation_ms));
@@ -37,6 +35,6 @@ fn main() {
     let (r, st) = out.unwrap();
     println!(
         "{} sets {} edges: relaxation median {:.1} ms ({} iterations, {:?}), solve {:.1} ms, cost {:.4} lb {:.4}",
-        st.sets, st.edges, times[3].1, st.relaxation_iterations, st.relaxation, times[3].0, r.cost, r.lower_bound
+        st.sets, st.edges, times[RUNS / 2].1, st.relaxation_iterations, st.relaxation, times[RUNS / 2].0, r.cost, r.lower_bound
     );
 }

@@ -9,8 +9,9 @@
 //! 3. Each inflated moving obstacle O = {hₖ : aₖ·x ≤ bₖ} is subtracted from
 //!    every set C it meets with positive measure by facet splitting:
 //!    C \ O = ⋃ₖ C ∩ {h_j, j < k kept} ∩ {aₖ·x ≥ bₖ}, time facets first,
-//!    then greedily the largest piece ([`FacetOrder`]); pieces with Chebyshev radius below [`THIN`] are
-//!    dropped (and their facet is then not imposed on later pieces, so the
+//!    then greedily the largest piece, with or without vertical facets
+//!    before it ([`FacetOrder`]); pieces with Chebyshev radius below
+//!    [`THIN`] are dropped (and their facet is then not imposed on later pieces, so the
 //!    only space lost is inside those thin pieces).
 //! 4. Two sets are in contact when they share a facet hyperplane
 //!    (rows n·x ≤ c and −n·x ≤ −c) on which their intersection has a

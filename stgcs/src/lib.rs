@@ -29,10 +29,10 @@
 //! capped graph and the relaxation bound is global); otherwise the cap is
 //! widened and the leg re-solved, unless c ≤ 1.001 C (a wider graph adds
 //! only trajectories dearer than C, and min(bound, C) is global anyway).
-//! The first cap is the obstacle-free cost
-//! plus the margin of a 5 % detour flown at full speed (and 0.05 w_t); the
-//! margin triples per step (or the cap goes to the best cost found when
-//! that is nearer) up to the window, then there is none.
+//! The first cap is the obstacle-free cost plus the margin of a 5 % detour
+//! flown at full speed (and 0.05 w_t); the margin triples per step (or the
+//! cap goes to the best cost found when that is nearer) up to the window,
+//! then there is none.
 //!
 //! **Decisions** (where the design is silent):
 //! - The agent's centre stays in the world box shrunk by its radius (the

@@ -259,6 +259,18 @@ impl Planner {
         self.plan_with_problem(from, to).plan
     }
 
+    /// Where and when the agent leaves `task` after flying there from
+    /// `from` (the task's position at arrival, after its duration); None
+    /// if that leg has no trajectory.
+    pub fn departure_after(&self, from: &Departure, task: &scenario::Task) -> Option<Departure> {
+        let to = Target::from_task(task);
+        let leg = self.plan(from, &to);
+        (leg.status == PlanStatus::Solved).then(|| Departure {
+            position: to.position_at(leg.arrival_time),
+            time: leg.arrival_time + task.duration,
+        })
+    }
+
     /// Plans one leg and returns the exact GCS problem of the final solve.
     pub fn plan_with_problem(&self, from: &Departure, to: &Target) -> LegSolve {
         let t_all = Instant::now();
