@@ -16,10 +16,10 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use scenario::{
     AgentDefaults, AgentSpec, Comms, Mission, MovingObstacle, ObstacleKind, Planner, ScenarioFile,
-    StaticObstacle, Task, World,
+    StaticObstacle, Task, Topology, World,
 };
 
-use crate::GenConfig;
+use crate::{Error, GenConfig, Result};
 
 /// Side of a block (m).
 pub const BLOCK: f64 = 40.0;
@@ -193,11 +193,16 @@ fn along_unit(s: Street, dir: f64) -> [f64; 3] {
 /// vehicles in their lane over one pass of the street; 40 % rooftop, 25 %
 /// vehicle and the rest street tasks. Horizon: the fullest bundle of
 /// half-diagonal legs at the slowest speed, in tens of seconds (60..600).
-pub fn draw(cfg: &GenConfig) -> City {
+///
+/// With a range topology every start after the first is drawn within the
+/// range of an earlier one, so the agents' graph is connected (CBBA cannot
+/// agree across a split); a range too short for that is an error naming
+/// `--topology`.
+pub fn draw(cfg: &GenConfig) -> Result<City> {
     let grid = Grid::new(cfg.blocks);
     let top = HEIGHTS[HEIGHTS.len() - 1] + AIR_ABOVE;
     let (blocks, obstacles) = draw_blocks(cfg, &grid, top);
-    let (agents, cap_base) = draw_agents(cfg, &grid);
+    let (agents, cap_base) = draw_agents(cfg, &grid)?;
     let cap_max = agents.iter().filter_map(|a| a.capacity).max().unwrap_or(1) as f64;
     let v_min = agents
         .iter()
@@ -240,13 +245,13 @@ pub fn draw(cfg: &GenConfig) -> City {
         },
         netem: None,
     };
-    City {
+    Ok(City {
         file,
         kinds,
         cols: grid.cols,
         rows: grid.rows,
         blocks,
-    }
+    })
 }
 
 /// Which blocks are parks and no-fly columns, the heights of the rest,
@@ -302,23 +307,55 @@ fn street_point(rng: &mut ChaCha8Rng, grid: &Grid, half_metres: (i32, i32)) -> [
     grid.point(s, along, across, z)
 }
 
+/// Tries for one agent's start (a street point 5 m from the others and,
+/// with a range topology, within range of one of them).
+const START_TRIES: usize = 1000;
+/// Tries when the range must also be met: a short range leaves few points.
+const RANGE_TRIES: usize = 100_000;
+
 /// Agents (speed, radius, start: stream 2; capacity: stream 5, so the team
 /// stays put when only the task count changes) and the default capacity.
-fn draw_agents(cfg: &GenConfig, grid: &Grid) -> (Vec<AgentSpec>, i64) {
+fn draw_agents(cfg: &GenConfig, grid: &Grid) -> Result<(Vec<AgentSpec>, i64)> {
     let mut rng = stream(cfg.seed, 2);
     let mut agents: Vec<AgentSpec> = Vec::with_capacity(cfg.agents);
+    let range = match cfg.topology {
+        Topology::Range(r) => Some(r),
+        _ => None,
+    };
     for i in 0..cfg.agents {
         let speed = SPEEDS[rng.gen_range(0..SPEEDS.len())];
         let radius = RADII[rng.gen_range(0..RADII.len())];
         // A street point at 8-14 m, at least 5 m from the other starts (a
-        // bounded number of tries; the streets have room for thousands).
+        // bounded number of tries; the streets have room for thousands)
+        // and, with a range topology, within range of an earlier start.
+        let d2 = |p: &[f64; 3], q: &[f64; 3]| (0..3).map(|k| (p[k] - q[k]).powi(2)).sum::<f64>();
+        let apart = |p: &[f64; 3]| agents.iter().all(|a| d2(p, &a.start) >= 25.0);
+        let linked = |p: &[f64; 3]| {
+            range.is_none_or(|r| i == 0 || agents.iter().any(|a| d2(p, &a.start) <= r * r))
+        };
         let mut p = street_point(&mut rng, grid, (16, 28));
-        for _ in 0..1000 {
-            let d2 = |q: &[f64; 3]| (0..3).map(|k| (p[k] - q[k]).powi(2)).sum::<f64>();
-            if agents.iter().all(|a| d2(&a.start) >= 25.0) {
+        let tries = if range.is_some() {
+            RANGE_TRIES
+        } else {
+            START_TRIES
+        };
+        let mut found = false;
+        for _ in 0..tries {
+            if apart(&p) && linked(&p) {
+                found = true;
                 break;
             }
             p = street_point(&mut rng, grid, (16, 28));
+        }
+        if let (false, Some(r)) = (found, range) {
+            return Err(Error::Config {
+                flag: "--topology",
+                value: format!("range:{r}"),
+                message: format!(
+                    "no street start for agent {i} within {r} m of the others (and 5 m from them) in {tries} draws: \
+                     the agents' graph would be split and CBBA could not agree; use a longer range"
+                ),
+            });
         }
         agents.push(AgentSpec {
             name: format!("uav-{i:02}"),
@@ -348,7 +385,7 @@ fn draw_agents(cfg: &GenConfig, grid: &Grid) -> (Vec<AgentSpec>, i64) {
     for (a, c) in agents.iter_mut().zip(caps) {
         a.capacity = Some(c);
     }
-    (agents, cap_base)
+    Ok((agents, cap_base))
 }
 
 /// Street traffic: boxes driving one pass of a street in their lane, inside

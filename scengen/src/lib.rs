@@ -192,7 +192,7 @@ pub struct Generated {
 /// `command` is recorded in the header (the exact command line used).
 pub fn generate(cfg: &GenConfig, command: &str) -> Result<Generated> {
     cfg.validate()?;
-    finish(cfg, command, city::draw(cfg))
+    finish(cfg, command, city::draw(cfg)?)
 }
 
 /// The second half of [`generate`]: validates `city` (as drawn by [`draw`],

@@ -89,6 +89,21 @@ fn bad_arguments_exit_2_with_a_message_naming_them() {
             &[
                 "gen",
                 "--agents",
+                "3",
+                "--tasks",
+                "5",
+                "--seed",
+                "1",
+                "--topology",
+                "range:4",
+                "--no-check",
+            ],
+            "--topology range:4",
+        ),
+        (
+            &[
+                "gen",
+                "--agents",
                 "9",
                 "--tasks",
                 "5",

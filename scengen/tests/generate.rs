@@ -53,6 +53,23 @@ fn check_promises(c: &GenConfig, g: &scengen::Generated) {
     assert_eq!(sc.mission.seed, c.seed);
     assert_eq!(g.city.blocks.len(), c.blocks);
     assert_eq!(g.city.kinds.len(), c.tasks);
+    // Whatever the topology, every agent hears every other one, maybe
+    // through others: CBBA cannot agree across a split.
+    let mut heard = vec![false; sc.agents.len()];
+    let mut todo = vec![0];
+    heard[0] = true;
+    while let Some(a) = todo.pop() {
+        for b in sc.neighbours(a) {
+            if !std::mem::replace(&mut heard[b], true) {
+                todo.push(b);
+            }
+        }
+    }
+    assert!(
+        heard.iter().all(|&h| h),
+        "{:?}: the agents' graph is split",
+        c.topology
+    );
 
     // Round trip: the loaded file is the model that was written.
     assert_eq!(sc.world.obstacles, f.world.obstacles);
@@ -197,6 +214,21 @@ fn topologies_and_names_are_written_as_given() {
 }
 
 #[test]
+fn a_range_topology_keeps_the_team_connected() {
+    // 36 blocks span 380 m; at 60 m a start drawn anywhere would mostly be
+    // out of everyone's range (seed 205, range 150 m, split before).
+    for seed in [0, 1, 2, 205] {
+        for range in [60.0, 150.0] {
+            let c = GenConfig {
+                topology: Topology::Range(range),
+                ..cfg(8, 10, seed, 36, 2)
+            };
+            check_promises(&c, &generate(&c, "test").unwrap());
+        }
+    }
+}
+
+#[test]
 fn agents_differ_in_speed_capacity_and_radius() {
     let g = generate(&cfg(10, 30, 1, 30, 4), "test").unwrap();
     let distinct = |f: &dyn Fn(&scenario::Agent) -> f64| {
@@ -233,21 +265,21 @@ fn more_tasks_keep_the_same_blocks_and_team() {
         a.map(|a| (a.start, a.max_speed, a.radius))
             .collect::<Vec<_>>()
     };
-    let a = draw(&cfg(5, 10, 7, 16, 3));
+    let a = draw(&cfg(5, 10, 7, 16, 3)).unwrap();
     // 10 -> 40 tasks changes the capacities and the horizon, not the team.
-    let b = draw(&cfg(5, 40, 7, 16, 3));
+    let b = draw(&cfg(5, 40, 7, 16, 3)).unwrap();
     assert_eq!(a.file.world.obstacles, b.file.world.obstacles);
     assert_eq!(team(&a), team(&b));
     assert_ne!(a.file.mission.horizon, b.file.mission.horizon);
     // More agents: the same blocks, the first agents unchanged.
-    let c = draw(&cfg(8, 10, 7, 16, 3));
+    let c = draw(&cfg(8, 10, 7, 16, 3)).unwrap();
     assert_eq!(a.file.world.obstacles, c.file.world.obstacles);
     assert_eq!(team(&a)[..], team(&c)[..5]);
 }
 
 #[test]
 fn bad_settings_are_rejected_naming_the_flag() {
-    let cases: [(GenConfig, &str); 7] = [
+    let cases: [(GenConfig, &str); 8] = [
         (cfg(0, 5, 0, 9, 0), "--agents 0"),
         (cfg(2, 0, 0, 9, 0), "--tasks 0"),
         (cfg(2, 5, 0, 0, 0), "--blocks 0"),
@@ -266,6 +298,14 @@ fn bad_settings_are_rejected_naming_the_flag() {
                 ..cfg(2, 5, 0, 9, 0)
             },
             "--name",
+        ),
+        // Starts are 5 m apart, so a 4 m range cannot link them.
+        (
+            GenConfig {
+                topology: Topology::Range(4.0),
+                ..cfg(3, 5, 0, 9, 0)
+            },
+            "--topology range:4",
         ),
     ];
     for (c, needle) in cases {
@@ -320,7 +360,7 @@ fn unreachable_tasks_are_dropped_with_a_note_in_the_header() {
         check: true,
         ..cfg(3, 6, 5, 9, 2)
     };
-    let mut city = draw(&c);
+    let mut city = draw(&c).unwrap();
     // A 10 m cell sealed by full-height no-fly walls in the middle of a park.
     let park = city
         .blocks

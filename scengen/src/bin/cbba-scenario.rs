@@ -43,7 +43,8 @@ struct GenArgs {
     /// Street vehicles as moving obstacles.
     #[arg(long, default_value_t = 4)]
     moving_obstacles: usize,
-    /// full, ring, line, star or range:METRES.
+    /// full, ring, line, star or range:METRES (starts drawn so the
+    /// agents' graph under the range is connected).
     #[arg(long, default_value = "full", value_parser = parse_topology)]
     topology: scenario::Topology,
     /// Agent i listens on tcp/127.0.0.1:(base_port + i).
