@@ -10,7 +10,8 @@
 //!    every set C it meets with positive measure by facet splitting:
 //!    C \ O = ⋃ₖ C ∩ {h_j, j < k kept} ∩ {aₖ·x ≥ bₖ}, time facets first,
 //!    then greedily the largest piece, with or without vertical facets
-//!    before it ([`FacetOrder`]); pieces with Chebyshev radius below
+//!    before it ([`FacetOrder`]), a time facet whose piece would be
+//!    shorter than two curves after the spatial ones; pieces with Chebyshev radius below
 //!    [`THIN`] are dropped (and their facet is then not imposed on later pieces, so the
 //!    only space lost is inside those thin pieces).
 //! 4. Two sets are in contact when they share a facet hyperplane
@@ -233,7 +234,19 @@ fn boxes_overlap(a: &([f64; 4], [f64; 4]), b: &([f64; 4], [f64; 4]), tol: f64) -
 
 /// C \ O by facet splitting (see the module docs); `None` when O does not
 /// meet C with positive measure (C is kept whole).
-fn subtract(c: &Poly4, rows: &[([f64; 4], f64)], order: FacetOrder) -> Option<Vec<Poly4>> {
+///
+/// A time facet whose piece would last less than `min_span` is taken after
+/// the spatial ones: a set shorter than a curve's least duration (order ×
+/// min_dt) cannot hold a curve, so a whole box cut into such a sliver
+/// (an obstacle appearing just after the box's start, or just after another
+/// one vanished) would stop every trajectory crossing it in time. Taken
+/// last, the time facet cuts only the column the obstacle sweeps.
+fn subtract(
+    c: &Poly4,
+    rows: &[([f64; 4], f64)],
+    order: FacetOrder,
+    min_span: f64,
+) -> Option<Vec<Poly4>> {
     let mut inter = c.clone();
     for (a, b) in rows {
         inter.push(*a, *b);
@@ -251,10 +264,23 @@ fn subtract(c: &Poly4, rows: &[([f64; 4], f64)], order: FacetOrder) -> Option<Ve
         let mut dead = Vec::new();
         // Time facets first: whole "before/after" pieces are the largest
         // sets a box that comes and goes leaves.
+        let t_hi = acc.support(&[0.0, 0.0, 0.0, 1.0]).unwrap_or(f64::INFINITY);
+        let t_lo = -acc.support(&[0.0, 0.0, 0.0, -1.0]).unwrap_or(f64::INFINITY);
         let rank = |k: usize| -> u8 {
-            let a = rows[k].0;
+            let (a, b) = rows[k];
             if a[0] == 0.0 && a[1] == 0.0 && a[2] == 0.0 {
-                0
+                // The piece outside a_τ τ ≤ b: before the obstacle's start
+                // (a_τ < 0) or after its end.
+                let span = if a[3] < 0.0 {
+                    b / a[3] - t_lo
+                } else {
+                    t_hi - b / a[3]
+                };
+                if span < min_span {
+                    3
+                } else {
+                    0
+                }
             } else if a[2] != 0.0 && order == FacetOrder::TimeAltitudeLargest {
                 1
             } else {
@@ -307,6 +333,7 @@ fn split_moving(
     w: &InflatedWorld,
     static_boxes: &[([f64; 3], [f64; 3])],
     order: FacetOrder,
+    min_span: f64,
 ) -> (Vec<Poly4>, Vec<([f64; 4], [f64; 4])>) {
     let mut sets: Vec<Poly4> = Vec::new();
     let mut loose: Vec<([f64; 4], [f64; 4])> = Vec::new();
@@ -327,7 +354,7 @@ fn split_moving(
                 next_loose.push(lb);
                 continue;
             }
-            match subtract(&c, &rows, order) {
+            match subtract(&c, &rows, order, min_span) {
                 None => {
                     next.push(c);
                     next_loose.push(lb);
@@ -346,19 +373,20 @@ fn split_moving(
     (sets, loose)
 }
 
-pub(crate) fn decompose(w: &InflatedWorld, order: FacetOrder) -> Decomposition {
+/// `min_span`: the least duration of a curve (see [`subtract`]).
+pub(crate) fn decompose(w: &InflatedWorld, order: FacetOrder, min_span: f64) -> Decomposition {
     let static_boxes = static_cover(w);
     let (mut sets, loose) = match order {
         FacetOrder::Fewest => {
-            let a = split_moving(w, &static_boxes, FacetOrder::TimeThenLargest);
-            let b = split_moving(w, &static_boxes, FacetOrder::TimeAltitudeLargest);
+            let a = split_moving(w, &static_boxes, FacetOrder::TimeThenLargest, min_span);
+            let b = split_moving(w, &static_boxes, FacetOrder::TimeAltitudeLargest, min_span);
             if b.0.len() < a.0.len() {
                 b
             } else {
                 a
             }
         }
-        o => split_moving(w, &static_boxes, o),
+        o => split_moving(w, &static_boxes, o, min_span),
     };
     let mut bboxes = Vec::with_capacity(sets.len());
     for (s, lb) in sets.iter_mut().zip(&loose) {

@@ -51,9 +51,11 @@
 //! - Edge directions depend on the agent's speed, so the world graph stores
 //!   undirected [`Contact`]s with their normal and each [`Planner`] derives
 //!   its directed edges.
-//! - Numerical trouble at a cap (a relaxation that rounding could not turn
-//!   into a path) is retried once with 5x rounding paths and 10x walks, and
-//!   the cap loop widens at most once more on trouble.
+//! - A cap where rounding finds no path in a feasible relaxation is
+//!   retried with 5x rounding paths and 10x walks (then 20x and 50x), and
+//!   then widened like an infeasible one, up to the uncapped graph: a
+//!   weak relaxation is feasible under caps below every trajectory's cost.
+//!   Only the uncapped graph's failure is reported as numerical trouble.
 
 mod decompose;
 mod gcs;
@@ -227,7 +229,12 @@ impl WorldGraph {
                 scenario.world.min, scenario.world.max
             )));
         }
-        let d = decompose::decompose(&world, order);
+        // A curve lasts at least order × min_dt; time pieces shorter than
+        // two such curves are avoided where the splitting can
+        // (decompose::subtract): one would stop trajectories, a barely
+        // longer one would pin them to its whole span.
+        let min_span = 2.0 * scenario.planner.order as f64 * scenario.planner.min_dt;
+        let d = decompose::decompose(&world, order, min_span);
         Ok(WorldGraph {
             world,
             radius,

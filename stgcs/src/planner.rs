@@ -338,7 +338,6 @@ impl Planner {
         let mut best: Option<Best> = None;
         let (mut relax_ms, mut round_ms, mut solve_ms) = (0.0, 0.0, 0.0);
         let mut trouble = false;
-        let mut troubled = 0;
         let mut next_cap = 0usize;
         let mut cap = caps[0];
         loop {
@@ -436,16 +435,14 @@ impl Planner {
                 cap = b.0.min(c_free + 3.0 * (cap - c_free));
                 continue;
             }
-            // No solution at this cap. Infeasible: widen. Numerical trouble
-            // (a feasible relaxation that rounding could not turn into a
-            // path) is retried once at the next cap, not escalated further:
-            // bigger graphs are slower and no easier.
-            if leg.attempts.last().and_then(|a| a.status) == Some(PlanStatus::NumericalTrouble) {
-                troubled += 1;
-                if troubled > 1 {
-                    break;
-                }
-            }
+            // No solution at this cap: widen, up to the uncapped graph,
+            // whether the relaxation was infeasible or rounding found no
+            // path in a feasible one. The latter is what a cap below every
+            // trajectory's cost looks like when the relaxation is weak (a
+            // random world: capped graphs at 23.2 and 29.5, relaxation
+            // bound 20.1, the one trajectory 40.2 after a 17 s wait); until
+            // 18 Dec the loop gave up after two such caps and called the
+            // leg numerical trouble.
             next_cap += 1;
             if next_cap >= caps.len() {
                 break;

@@ -288,6 +288,21 @@ fn random_worlds_planner_at_most_the_oracle_c() {
     run(3, 12, 10);
 }
 
+/// A leg whose only trajectories wait 17 s: its relaxation is feasible
+/// under caps below their cost, where rounding finds no path (the cap loop
+/// gave up there before 18 Dec).
+#[test]
+fn random_worlds_planner_at_most_the_oracle_d() {
+    run(13, 12, 10);
+}
+
+/// Obstacles appearing 0.02-0.08 s after the departure (time pieces shorter
+/// than a curve cut the departure's box before 18 Dec).
+#[test]
+fn random_worlds_planner_at_most_the_oracle_e() {
+    run(20, 12, 10);
+}
+
 /// The exact optimum of a small problem: every path's restriction.
 fn optimum(p: &stgcs::GcsProblem, max_len: usize) -> f64 {
     common::all_paths(p, max_len)

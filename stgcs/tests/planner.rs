@@ -403,3 +403,66 @@ fn settings_validate() {
     s.min_dt = 0.0;
     assert!(s.validate().is_err());
 }
+
+/// Far from the route, a box that appears 0.03 s after the departure and
+/// another that appears 0.1 s after the first one vanishes.
+const LATE_BOXES: &str = r#"
+[[world.moving_obstacles]]
+name = "early"
+min = [80.0, 0.0, 0.0]
+max = [90.0, 5.0, 5.0]
+velocity = [0.0, 0.0, 0.0]
+start = 0.03
+end = 2.0
+
+[[world.moving_obstacles]]
+name = "next"
+min = [20.0, 35.0, 0.0]
+max = [30.0, 40.0, 5.0]
+velocity = [0.0, 0.0, 0.0]
+start = 2.1
+end = 20.0
+
+[[tasks]]
+name = "goal"
+position = [60.0, 20.0, 10.0]
+reward = 1.0
+"#;
+
+/// Splitting the whole box at each appearance would leave it cut into
+/// pieces of 0.03 s and 0.1 s, shorter than a curve (order 3 × min_dt
+/// 0.05 = 0.15 s): the departure (in the first) and every trajectory
+/// through t = 2.05 (in the second) could not be flown. Found on random
+/// oracle worlds (seeds 20, 22, 24: legs reported not connected where the
+/// straight line was free).
+#[test]
+fn obstacles_appearing_moments_apart_do_not_cut_the_free_space_in_time() {
+    let sc = world(
+        [100.0, 40.0, 30.0],
+        30.0,
+        [10.0, 20.0, 10.0],
+        10.0,
+        LATE_BOXES,
+        TIME_ONLY,
+    );
+    let p = planner(&sc);
+    let t = task(&sc, "goal");
+    // The straight line takes 5 s (50 m at 10 m/s); it may cross the
+    // corner of a set, where a curve still lasts 0.15 s (from t = 0: 0.05 s
+    // in the set beside the second box at t = 2.0..2.05, so 5.1 s).
+    for t0 in [0.0, 0.5] {
+        let plan = p.plan(&dep(&sc, t0), &t);
+        assert_eq!(
+            plan.status,
+            PlanStatus::Solved,
+            "from {t0}: {:?}",
+            plan.reason
+        );
+        assert!(
+            plan.cost > 5.0 - 1e-3 && plan.cost < 5.0 + 0.15 + 1e-3,
+            "from {t0}: cost {}",
+            plan.cost
+        );
+        check_verified(&sc, &plan, &t);
+    }
+}
