@@ -10,7 +10,7 @@
 //!    every set C it meets with positive measure by facet splitting:
 //!    C \ O = ⋃ₖ C ∩ {h_j, j < k kept} ∩ {aₖ·x ≥ bₖ}, time facets first,
 //!    then greedily the largest piece, with or without vertical facets
-//!    before it ([`FacetOrder`]), a time facet whose piece would be
+//!    before it ([`FacetOrder`]), a time facet that would leave a piece
 //!    shorter than two curves after the spatial ones; pieces with Chebyshev radius below
 //!    [`THIN`] are dropped (and their facet is then not imposed on later pieces, so the
 //!    only space lost is inside those thin pieces).
@@ -235,12 +235,13 @@ fn boxes_overlap(a: &([f64; 4], [f64; 4]), b: &([f64; 4], [f64; 4]), tol: f64) -
 /// C \ O by facet splitting (see the module docs); `None` when O does not
 /// meet C with positive measure (C is kept whole).
 ///
-/// A time facet whose piece would last less than `min_span` is taken after
-/// the spatial ones: a set shorter than a curve's least duration (order ×
-/// min_dt) cannot hold a curve, so a whole box cut into such a sliver
-/// (an obstacle appearing just after the box's start, or just after another
-/// one vanished) would stop every trajectory crossing it in time. Taken
-/// last, the time facet cuts only the column the obstacle sweeps.
+/// A time facet that would leave its piece, or the rest of the set, shorter
+/// than `min_span` is taken after the spatial ones: a set shorter than a
+/// curve's least duration (order × min_dt) cannot hold a curve, so a whole
+/// box cut into such a sliver (an obstacle appearing just after the box's
+/// start, just after another one appeared or vanished) would stop every
+/// trajectory crossing it in time. Taken last, the time facet cuts only
+/// the column the obstacle sweeps.
 fn subtract(
     c: &Poly4,
     rows: &[([f64; 4], f64)],
@@ -269,14 +270,11 @@ fn subtract(
         let rank = |k: usize| -> u8 {
             let (a, b) = rows[k];
             if a[0] == 0.0 && a[1] == 0.0 && a[2] == 0.0 {
-                // The piece outside a_τ τ ≤ b: before the obstacle's start
-                // (a_τ < 0) or after its end.
-                let span = if a[3] < 0.0 {
-                    b / a[3] - t_lo
-                } else {
-                    t_hi - b / a[3]
-                };
-                if span < min_span {
+                // The obstacle's start or end cuts acc at τ = c into the
+                // piece beyond it and the rest, which the spatial facets
+                // then split: both must last.
+                let c = b / a[3];
+                if (c - t_lo).min(t_hi - c) < min_span {
                     3
                 } else {
                     0

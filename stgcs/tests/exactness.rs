@@ -236,11 +236,16 @@ fn leg(
 }
 
 fn run(seed: u64, worlds: usize, legs: usize) {
+    run_sized(seed, worlds, legs, 15, 4);
+}
+
+/// [`run`] with up to `boxes` static and `moving` moving obstacles per world.
+fn run_sized(seed: u64, worlds: usize, legs: usize, boxes: usize, moving: usize) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let (mut total, mut found, mut solved) = (0, 0, 0);
     let mut fails = Vec::new();
     for _ in 0..worlds {
-        let (sc, p, o) = random_planner(&mut rng, 15, 4);
+        let (sc, p, o) = random_planner(&mut rng, boxes, moving);
         for _ in 0..legs {
             if let Some((f, s)) = leg(&mut rng, &sc, &o, &p, &mut fails) {
                 total += 1;
@@ -267,10 +272,12 @@ fn run(seed: u64, worlds: usize, legs: usize) {
 }
 
 #[test]
-#[ignore = "diagnostics: STGCS_SEED=n STGCS_DUMP=dir"]
+#[ignore = "diagnostics: STGCS_SEED=n [STGCS_BOXES=15 STGCS_MOVING=4] STGCS_DUMP=dir"]
 fn one_seed() {
-    let seed = std::env::var("STGCS_SEED").map_or(1, |s| s.parse().unwrap());
-    run(seed, 12, 10);
+    let var = |k: &str, d: u64| std::env::var(k).map_or(d, |s| s.parse().unwrap());
+    let seed = var("STGCS_SEED", 1);
+    let (boxes, moving) = (var("STGCS_BOXES", 15), var("STGCS_MOVING", 4));
+    run_sized(seed, 12, 10, boxes as usize, moving as usize);
 }
 
 #[test]

@@ -429,6 +429,56 @@ position = [60.0, 20.0, 10.0]
 reward = 1.0
 "#;
 
+/// Two boxes far from the route appearing 0.02 s apart (the later one
+/// first in the file): splitting the piece before the first one at the
+/// second's start would leave a 0.02 s rest, which the second's spatial
+/// facets then cut across the whole box (random oracle worlds with eight
+/// moving obstacles: a leg "not connected", another certified 28 % above
+/// the oracle's cost).
+const CLOSE_STARTS: &str = r#"
+[[world.moving_obstacles]]
+name = "later"
+min = [80.0, 0.0, 0.0]
+max = [90.0, 5.0, 5.0]
+velocity = [0.0, 0.0, 0.0]
+start = 5.0
+
+[[world.moving_obstacles]]
+name = "earlier"
+min = [20.0, 35.0, 0.0]
+max = [30.0, 40.0, 5.0]
+velocity = [0.0, 0.0, 0.0]
+start = 4.98
+
+[[tasks]]
+name = "goal"
+position = [60.0, 20.0, 10.0]
+reward = 1.0
+"#;
+
+#[test]
+fn obstacles_appearing_moments_apart_leave_no_sliver_between_them() {
+    let sc = world(
+        [100.0, 40.0, 30.0],
+        30.0,
+        [10.0, 20.0, 10.0],
+        10.0,
+        CLOSE_STARTS,
+        TIME_ONLY,
+    );
+    let p = planner(&sc);
+    let t = task(&sc, "goal");
+    // Leaving at t = 4 the 5 s straight line crosses t = 4.98..5.
+    let plan = p.plan(&dep(&sc, 4.0), &t);
+    assert_eq!(plan.status, PlanStatus::Solved, "{:?}", plan.reason);
+    assert!(
+        plan.cost > 5.0 - 1e-3 && plan.cost < 5.0 + 0.15 + 1e-3,
+        "cost {}",
+        plan.cost
+    );
+    check_verified(&sc, &plan, &t);
+}
+
 /// Splitting the whole box at each appearance would leave it cut into
 /// pieces of 0.03 s and 0.1 s, shorter than a curve (order 3 × min_dt
 /// 0.05 = 0.15 s): the departure (in the first) and every trajectory
