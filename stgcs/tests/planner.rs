@@ -456,51 +456,21 @@ position = [60.0, 20.0, 10.0]
 reward = 1.0
 "#;
 
-#[test]
-fn obstacles_appearing_moments_apart_leave_no_sliver_between_them() {
+/// The 5 s straight line (50 m at 10 m/s) from each departure time, in a
+/// 100 x 40 x 30 m world with `extra`; a curve still lasts 0.15 s in each
+/// set it crosses, so cutting a set's corner may cost up to that much.
+fn straight_line_legs(extra: &str, departures: &[f64]) {
     let sc = world(
         [100.0, 40.0, 30.0],
         30.0,
         [10.0, 20.0, 10.0],
         10.0,
-        CLOSE_STARTS,
+        extra,
         TIME_ONLY,
     );
     let p = planner(&sc);
     let t = task(&sc, "goal");
-    // Leaving at t = 4 the 5 s straight line crosses t = 4.98..5.
-    let plan = p.plan(&dep(&sc, 4.0), &t);
-    assert_eq!(plan.status, PlanStatus::Solved, "{:?}", plan.reason);
-    assert!(
-        plan.cost > 5.0 - 1e-3 && plan.cost < 5.0 + 0.15 + 1e-3,
-        "cost {}",
-        plan.cost
-    );
-    check_verified(&sc, &plan, &t);
-}
-
-/// Splitting the whole box at each appearance would leave it cut into
-/// pieces of 0.03 s and 0.1 s, shorter than a curve (order 3 × min_dt
-/// 0.05 = 0.15 s): the departure (in the first) and every trajectory
-/// through t = 2.05 (in the second) could not be flown. Found on random
-/// oracle worlds (seeds 20, 22, 24: legs reported not connected where the
-/// straight line was free).
-#[test]
-fn obstacles_appearing_moments_apart_do_not_cut_the_free_space_in_time() {
-    let sc = world(
-        [100.0, 40.0, 30.0],
-        30.0,
-        [10.0, 20.0, 10.0],
-        10.0,
-        LATE_BOXES,
-        TIME_ONLY,
-    );
-    let p = planner(&sc);
-    let t = task(&sc, "goal");
-    // The straight line takes 5 s (50 m at 10 m/s); it may cross the
-    // corner of a set, where a curve still lasts 0.15 s (from t = 0: 0.05 s
-    // in the set beside the second box at t = 2.0..2.05, so 5.1 s).
-    for t0 in [0.0, 0.5] {
+    for &t0 in departures {
         let plan = p.plan(&dep(&sc, t0), &t);
         assert_eq!(
             plan.status,
@@ -515,4 +485,23 @@ fn obstacles_appearing_moments_apart_do_not_cut_the_free_space_in_time() {
         );
         check_verified(&sc, &plan, &t);
     }
+}
+
+#[test]
+fn obstacles_appearing_moments_apart_leave_no_sliver_between_them() {
+    // Leaving at t = 4 the line crosses t = 4.98..5.
+    straight_line_legs(CLOSE_STARTS, &[4.0]);
+}
+
+/// Splitting the whole box at each appearance would leave it cut into
+/// pieces of 0.03 s and 0.1 s, shorter than a curve (order 3 × min_dt
+/// 0.05 = 0.15 s): the departure (in the first) and every trajectory
+/// through t = 2.05 (in the second) could not be flown. Found on random
+/// oracle worlds (seeds 20, 22, 24: legs reported not connected where the
+/// straight line was free).
+#[test]
+fn obstacles_appearing_moments_apart_do_not_cut_the_free_space_in_time() {
+    // From t = 0 the line spends 0.05 s in the set beside the second box
+    // at t = 2.0..2.05 (5.1 s); from t = 0.5 it crosses t = 2.05.
+    straight_line_legs(LATE_BOXES, &[0.0, 0.5]);
 }
