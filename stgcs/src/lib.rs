@@ -56,6 +56,9 @@
 //!   then widened like an infeasible one, up to the uncapped graph: a
 //!   weak relaxation is feasible under caps below every trajectory's cost.
 //!   Only the uncapped graph's failure is reported as numerical trouble.
+//! - A departure less than order × min_dt before the end of every set it
+//!   is in has no first curve: it hovers that long first (if free), and
+//!   the hover is the plan's first curve.
 
 mod decompose;
 mod gcs;
@@ -307,5 +310,27 @@ impl WorldGraph {
     /// Wall-clock time of [`WorldGraph::build`] (ms).
     pub fn build_ms(&self) -> f64 {
         self.build_ms
+    }
+
+    /// Whether hovering at `s` (a statically free point) over [t0, t1]
+    /// stays out of every inflated moving box.
+    pub(crate) fn hover_free(&self, s: [f64; 3], t0: f64, t1: f64) -> bool {
+        self.world.moving.iter().all(|o| {
+            // The times the box contains s: lo + vτ < s < hi + vτ per axis.
+            let (mut a, mut b) = (t0.max(o.start), t1.min(o.end));
+            for (k, &sk) in s.iter().enumerate() {
+                let (lo, hi) = (sk - o.hi[k], sk - o.lo[k]); // lo < vτ < hi
+                if o.v[k] == 0.0 {
+                    if !(lo < 0.0 && 0.0 < hi) {
+                        return true;
+                    }
+                } else {
+                    let (x, y) = (lo / o.v[k], hi / o.v[k]);
+                    a = a.max(x.min(y));
+                    b = b.min(x.max(y));
+                }
+            }
+            a >= b
+        })
     }
 }

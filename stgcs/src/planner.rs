@@ -6,7 +6,8 @@ use std::time::Instant;
 
 use crate::gcs::{self, GcsOptions, GcsProblem, GcsResult, GcsSet, GcsSource, GcsTarget};
 use crate::{
-    BoundSource, Departure, NoPlanReason, Plan, PlanStatus, Result, StgcsError, Target, WorldGraph,
+    BoundSource, Departure, NoPlanReason, Plan, PlanStatus, Point4, Result, StgcsError, Target,
+    WorldGraph,
 };
 
 /// Per-agent planner settings (defaults from the scenario's [planner]).
@@ -311,6 +312,15 @@ impl Planner {
             leg.plan.reason = Some(NoPlanReason::DepartureBlocked);
             return leg;
         }
+        // A curve lasts at least order × min_dt; a departure that close to
+        // the end of every set it is in (beside an obstacle about to
+        // vanish) has no first curve. It hovers that long where it is, if
+        // that is free, and the leg is planned from there.
+        let hover = st.order as f64 * st.min_dt;
+        let trapped = (sources.iter()).all(|&i| self.graph.set_bbox(i).1[3] < t0 + hover - EPS);
+        if trapped && t0 + hover <= h && self.graph.hover_free(s0, t0, t0 + hover) {
+            return self.plan_after_hover(from, to, sources[0], hover, c_free, t_all);
+        }
         if !(0..self.graph.num_sets()).any(|i| self.target_span(i, to, w0, w1).is_some()) {
             leg.plan.reason = Some(NoPlanReason::TargetBlocked);
             return leg;
@@ -486,6 +496,41 @@ impl Planner {
                 r.status = leg.plan.status;
             }
         }
+        leg
+    }
+
+    /// The leg from `from` after hovering there for `hover` seconds (see
+    /// [`Self::plan_with_problem`]): the hover is the plan's first curve,
+    /// in `first_set`, and costs w_t·hover; the exported problem is the
+    /// one from the hover's end. The bound is the free-space cost of the
+    /// leg itself (the later departure's bound is not one for this leg).
+    fn plan_after_hover(
+        &self,
+        from: &Departure,
+        to: &Target,
+        first_set: usize,
+        hover: f64,
+        c_free: f64,
+        t_all: Instant,
+    ) -> LegSolve {
+        let later = Departure {
+            position: from.position,
+            time: from.time + hover,
+        };
+        let mut leg = self.plan_with_problem(&later, to);
+        if leg.plan.status == PlanStatus::Solved {
+            let d = self.settings.order as usize;
+            let s = from.position;
+            let curve: Vec<Point4> = (0..=d)
+                .map(|i| [s[0], s[1], s[2], from.time + hover * i as f64 / d as f64])
+                .collect();
+            leg.plan.control_points.insert(0, curve);
+            leg.plan.set_path.insert(0, first_set);
+            leg.plan.cost += self.settings.weights.time * hover;
+            leg.plan.lower_bound = Some(c_free);
+            leg.plan.bound_source = Some(BoundSource::FreeSpace);
+        }
+        leg.total_ms = t_all.elapsed().as_secs_f64() * 1e3;
         leg
     }
 

@@ -456,18 +456,23 @@ position = [60.0, 20.0, 10.0]
 reward = 1.0
 "#;
 
-/// The 5 s straight line (50 m at 10 m/s) from each departure time, in a
-/// 100 x 40 x 30 m world with `extra`; a curve still lasts 0.15 s in each
-/// set it crosses, so cutting a set's corner may cost up to that much.
-fn straight_line_legs(extra: &str, departures: &[f64]) {
-    let sc = world(
+/// The 100 x 40 x 30 m world of [`straight_line_legs`].
+fn straight_line_world(extra: &str) -> scenario::Scenario {
+    world(
         [100.0, 40.0, 30.0],
         30.0,
         [10.0, 20.0, 10.0],
         10.0,
         extra,
         TIME_ONLY,
-    );
+    )
+}
+
+/// The 5 s straight line (50 m at 10 m/s) from each departure time, in a
+/// 100 x 40 x 30 m world with `extra`; a curve still lasts 0.15 s in each
+/// set it crosses, so cutting a set's corner may cost up to that much.
+fn straight_line_legs(extra: &str, departures: &[f64]) {
+    let sc = straight_line_world(extra);
     let p = planner(&sc);
     let t = task(&sc, "goal");
     for &t0 in departures {
@@ -504,4 +509,35 @@ fn obstacles_appearing_moments_apart_do_not_cut_the_free_space_in_time() {
     // From t = 0 the line spends 0.05 s in the set beside the second box
     // at t = 2.0..2.05 (5.1 s); from t = 0.5 it crosses t = 2.05.
     straight_line_legs(LATE_BOXES, &[0.0, 0.5]);
+}
+
+/// A box far from the route that vanishes at t = 5.
+const VANISHING: &str = r#"
+[[world.moving_obstacles]]
+name = "gone"
+min = [80.0, 0.0, 0.0]
+max = [90.0, 5.0, 5.0]
+velocity = [0.0, 0.0, 0.0]
+start = 0.0
+end = 5.0
+
+[[tasks]]
+name = "goal"
+position = [60.0, 20.0, 10.0]
+reward = 1.0
+"#;
+
+/// Leaving at t = 4.95, the departure's set (beside the box, until it
+/// vanishes at 5) has no room for a 0.15 s curve: the agent hovers 0.15 s
+/// first (5.15 s in all). Before 18 Dec: "not connected" (random oracle
+/// worlds with eight moving obstacles, 2 of ~1400 legs).
+#[test]
+fn a_departure_just_before_its_set_ends_hovers_first() {
+    straight_line_legs(VANISHING, &[4.95]);
+    let sc = straight_line_world(VANISHING);
+    let plan = planner(&sc).plan(&dep(&sc, 4.95), &task(&sc, "goal"));
+    let hover = &plan.control_points[0];
+    assert!(hover.iter().all(|p| p[..3] == sc.agents[0].start[..]));
+    assert!((hover[hover.len() - 1][3] - 5.1).abs() < 1e-9);
+    assert_eq!(plan.control_points.len(), plan.set_path.len());
 }
