@@ -265,11 +265,19 @@ fn subtract(
         let mut dead = Vec::new();
         // Time facets first: whole "before/after" pieces are the largest
         // sets a box that comes and goes leaves.
-        let t_hi = acc.support(&[0.0, 0.0, 0.0, 1.0]).unwrap_or(f64::INFINITY);
-        let t_lo = -acc.support(&[0.0, 0.0, 0.0, -1.0]).unwrap_or(f64::INFINITY);
+        let is_time = |k: usize| rows[k].0[..3] == [0.0; 3];
+        // acc's time span: two LPs, only while a time facet is left.
+        let (t_lo, t_hi) = if remaining.iter().any(|&k| is_time(k)) {
+            (
+                -acc.support(&[0.0, 0.0, 0.0, -1.0]).unwrap_or(f64::INFINITY),
+                acc.support(&[0.0, 0.0, 0.0, 1.0]).unwrap_or(f64::INFINITY),
+            )
+        } else {
+            (f64::NEG_INFINITY, f64::INFINITY)
+        };
         let rank = |k: usize| -> u8 {
             let (a, b) = rows[k];
-            if a[0] == 0.0 && a[1] == 0.0 && a[2] == 0.0 {
+            if is_time(k) {
                 // The obstacle's start or end cuts acc at τ = c into the
                 // piece beyond it and the rest, which the spatial facets
                 // then split: both must last.

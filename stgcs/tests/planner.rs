@@ -404,75 +404,41 @@ fn settings_validate() {
     assert!(s.validate().is_err());
 }
 
-/// Far from the route, a box that appears 0.03 s after the departure and
-/// another that appears 0.1 s after the first one vanishes.
-const LATE_BOXES: &str = r#"
-[[world.moving_obstacles]]
-name = "early"
-min = [80.0, 0.0, 0.0]
-max = [90.0, 5.0, 5.0]
-velocity = [0.0, 0.0, 0.0]
-start = 0.03
-end = 2.0
+/// Where the still boxes of the straight-line tests stand, far from the
+/// route from (10, 20, 10) to (60, 20, 10): a corner and a side street.
+const CORNER: ([f64; 3], [f64; 3]) = ([80.0, 0.0, 0.0], [90.0, 5.0, 5.0]);
+const SIDE: ([f64; 3], [f64; 3]) = ([20.0, 35.0, 0.0], [30.0, 40.0, 5.0]);
 
-[[world.moving_obstacles]]
-name = "next"
-min = [20.0, 35.0, 0.0]
-max = [30.0, 40.0, 5.0]
-velocity = [0.0, 0.0, 0.0]
-start = 2.1
-end = 20.0
+/// A still box at `at` over [start, end] (`None`: to the horizon).
+fn still_box(name: &str, at: ([f64; 3], [f64; 3]), start: f64, end: Option<f64>) -> String {
+    let (lo, hi) = at;
+    let end = end.map_or(String::new(), |e| format!("end = {e}\n"));
+    format!(
+        "[[world.moving_obstacles]]\nname = \"{name}\"\nmin = {lo:?}\nmax = {hi:?}\n\
+         velocity = [0.0, 0.0, 0.0]\nstart = {start}\n{end}\n"
+    )
+}
 
-[[tasks]]
-name = "goal"
-position = [60.0, 20.0, 10.0]
-reward = 1.0
-"#;
-
-/// Two boxes far from the route appearing 0.02 s apart (the later one
-/// first in the file): splitting the piece before the first one at the
-/// second's start would leave a 0.02 s rest, which the second's spatial
-/// facets then cut across the whole box (random oracle worlds with eight
-/// moving obstacles: a leg "not connected", another certified 28 % above
-/// the oracle's cost).
-const CLOSE_STARTS: &str = r#"
-[[world.moving_obstacles]]
-name = "later"
-min = [80.0, 0.0, 0.0]
-max = [90.0, 5.0, 5.0]
-velocity = [0.0, 0.0, 0.0]
-start = 5.0
-
-[[world.moving_obstacles]]
-name = "earlier"
-min = [20.0, 35.0, 0.0]
-max = [30.0, 40.0, 5.0]
-velocity = [0.0, 0.0, 0.0]
-start = 4.98
-
-[[tasks]]
-name = "goal"
-position = [60.0, 20.0, 10.0]
-reward = 1.0
-"#;
-
-/// The 100 x 40 x 30 m world of [`straight_line_legs`].
-fn straight_line_world(extra: &str) -> scenario::Scenario {
+/// The 100 x 40 x 30 m world of [`straight_line_legs`] with `boxes` and
+/// the goal at (60, 20, 10).
+fn straight_line_world(boxes: &[String]) -> scenario::Scenario {
+    let extra = boxes.concat()
+        + "[[tasks]]\nname = \"goal\"\nposition = [60.0, 20.0, 10.0]\nreward = 1.0\n";
     world(
         [100.0, 40.0, 30.0],
         30.0,
         [10.0, 20.0, 10.0],
         10.0,
-        extra,
+        &extra,
         TIME_ONLY,
     )
 }
 
-/// The 5 s straight line (50 m at 10 m/s) from each departure time, in a
-/// 100 x 40 x 30 m world with `extra`; a curve still lasts 0.15 s in each
-/// set it crosses, so cutting a set's corner may cost up to that much.
-fn straight_line_legs(extra: &str, departures: &[f64]) {
-    let sc = straight_line_world(extra);
+/// The 5 s straight line (50 m at 10 m/s) from each departure time, in
+/// [`straight_line_world`]; a curve still lasts 0.15 s in each set it
+/// crosses, so cutting a set's corner may cost up to that much.
+fn straight_line_legs(boxes: &[String], departures: &[f64]) {
+    let sc = straight_line_world(boxes);
     let p = planner(&sc);
     let t = task(&sc, "goal");
     for &t0 in departures {
@@ -492,49 +458,48 @@ fn straight_line_legs(extra: &str, departures: &[f64]) {
     }
 }
 
+/// Two boxes appearing 0.02 s apart (the later one first in the file):
+/// splitting the piece before the first one at the second's start would
+/// leave a 0.02 s rest, which the second's spatial facets then cut across
+/// the whole box (random oracle worlds with eight moving obstacles: a leg
+/// "not connected", another certified 28 % above the oracle's cost).
 #[test]
 fn obstacles_appearing_moments_apart_leave_no_sliver_between_them() {
+    let boxes = [
+        still_box("later", CORNER, 5.0, None),
+        still_box("earlier", SIDE, 4.98, None),
+    ];
     // Leaving at t = 4 the line crosses t = 4.98..5.
-    straight_line_legs(CLOSE_STARTS, &[4.0]);
+    straight_line_legs(&boxes, &[4.0]);
 }
 
-/// Splitting the whole box at each appearance would leave it cut into
-/// pieces of 0.03 s and 0.1 s, shorter than a curve (order 3 × min_dt
-/// 0.05 = 0.15 s): the departure (in the first) and every trajectory
-/// through t = 2.05 (in the second) could not be flown. Found on random
-/// oracle worlds (seeds 20, 22, 24: legs reported not connected where the
-/// straight line was free).
+/// A box that appears 0.03 s after the departure and another that appears
+/// 0.1 s after the first one vanishes. Splitting the whole box at each
+/// appearance would leave it cut into pieces of 0.03 s and 0.1 s, shorter
+/// than a curve (order 3 × min_dt 0.05 = 0.15 s): the departure (in the
+/// first) and every trajectory through t = 2.05 (in the second) could not
+/// be flown. Found on random oracle worlds (seeds 20, 22, 24: legs
+/// reported not connected where the straight line was free).
 #[test]
 fn obstacles_appearing_moments_apart_do_not_cut_the_free_space_in_time() {
+    let boxes = [
+        still_box("early", CORNER, 0.03, Some(2.0)),
+        still_box("next", SIDE, 2.1, Some(20.0)),
+    ];
     // From t = 0 the line spends 0.05 s in the set beside the second box
     // at t = 2.0..2.05 (5.1 s); from t = 0.5 it crosses t = 2.05.
-    straight_line_legs(LATE_BOXES, &[0.0, 0.5]);
+    straight_line_legs(&boxes, &[0.0, 0.5]);
 }
 
-/// A box far from the route that vanishes at t = 5.
-const VANISHING: &str = r#"
-[[world.moving_obstacles]]
-name = "gone"
-min = [80.0, 0.0, 0.0]
-max = [90.0, 5.0, 5.0]
-velocity = [0.0, 0.0, 0.0]
-start = 0.0
-end = 5.0
-
-[[tasks]]
-name = "goal"
-position = [60.0, 20.0, 10.0]
-reward = 1.0
-"#;
-
-/// Leaving at t = 4.95, the departure's set (beside the box, until it
-/// vanishes at 5) has no room for a 0.15 s curve: the agent hovers 0.15 s
-/// first (5.15 s in all). Before 18 Dec: "not connected" (random oracle
-/// worlds with eight moving obstacles, 2 of ~1400 legs).
+/// Leaving at t = 4.95, the departure's set (beside a box that vanishes
+/// at 5) has no room for a 0.15 s curve: the agent hovers 0.15 s first
+/// (5.15 s in all). Before 18 Dec: "not connected" (random oracle worlds
+/// with eight moving obstacles, 2 of ~1400 legs).
 #[test]
 fn a_departure_just_before_its_set_ends_hovers_first() {
-    straight_line_legs(VANISHING, &[4.95]);
-    let sc = straight_line_world(VANISHING);
+    let boxes = [still_box("gone", CORNER, 0.0, Some(5.0))];
+    straight_line_legs(&boxes, &[4.95]);
+    let sc = straight_line_world(&boxes);
     let plan = planner(&sc).plan(&dep(&sc, 4.95), &task(&sc, "goal"));
     let hover = &plan.control_points[0];
     assert!(hover.iter().all(|p| p[..3] == sc.agents[0].start[..]));
