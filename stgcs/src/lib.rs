@@ -57,8 +57,9 @@
 //!   weak relaxation is feasible under caps below every trajectory's cost.
 //!   Only the uncapped graph's failure is reported as numerical trouble.
 //! - A departure less than order × min_dt before the end of every set it
-//!   is in has no first curve: it hovers that long first (if free), and
-//!   the hover is the plan's first curve.
+//!   is in has no first curve in the graph: that curve is flown outside
+//!   it (straight towards the target, or a hover, whichever is free and
+//!   cheaper), and the leg is planned from its end.
 
 mod decompose;
 mod gcs;
@@ -312,25 +313,107 @@ impl WorldGraph {
         self.build_ms
     }
 
-    /// Whether hovering at `s` (a statically free point) over [t0, t1]
-    /// stays out of every inflated moving box.
-    pub(crate) fn hover_free(&self, s: [f64; 3], t0: f64, t1: f64) -> bool {
-        self.world.moving.iter().all(|o| {
-            // The times the box contains s: lo + vτ < s < hi + vτ per axis.
-            let (mut a, mut b) = (t0.max(o.start), t1.min(o.end));
-            for (k, &sk) in s.iter().enumerate() {
-                let (lo, hi) = (sk - o.hi[k], sk - o.lo[k]); // lo < vτ < hi
-                if o.v[k] == 0.0 {
-                    if !(lo < 0.0 && 0.0 < hi) {
-                        return true;
+    /// Whether flying straight at constant velocity from `s0` at `t0` to
+    /// `s1` at `t1` (t1 > t0) stays in the world box and out of every
+    /// inflated box (touching one is allowed, as the sets do). A moving
+    /// box seen from the agent moves at v − u, so both cases are one
+    /// interval test per axis.
+    pub(crate) fn segment_free(&self, s0: [f64; 3], t0: f64, s1: [f64; 3], t1: f64) -> bool {
+        let w = &self.world;
+        let inside = |p: &[f64; 3]| (0..3).all(|k| w.lo[k] <= p[k] && p[k] <= w.hi[k]);
+        if !inside(&s0) || !inside(&s1) {
+            return false;
+        }
+        // Whether c + d·λ lies strictly inside (lo, hi) on every axis for
+        // some λ in (a, b).
+        let meets = |c: [f64; 3], d: [f64; 3], lo: [f64; 3], hi: [f64; 3], a: f64, b: f64| {
+            let (mut a, mut b) = (a, b);
+            for k in 0..3 {
+                if d[k] == 0.0 {
+                    if !(lo[k] < c[k] && c[k] < hi[k]) {
+                        return false;
                     }
                 } else {
-                    let (x, y) = (lo / o.v[k], hi / o.v[k]);
+                    let (x, y) = ((lo[k] - c[k]) / d[k], (hi[k] - c[k]) / d[k]);
                     a = a.max(x.min(y));
                     b = b.min(x.max(y));
                 }
             }
-            a >= b
+            a < b
+        };
+        let d: [f64; 3] = std::array::from_fn(|k| s1[k] - s0[k]);
+        if (w.statics.iter()).any(|&(lo, hi)| meets(s0, d, lo, hi, 0.0, 1.0)) {
+            return false;
+        }
+        // Position c + u τ against lo + v τ .. hi + v τ: c relative to the
+        // box moving at v − u.
+        let u: [f64; 3] = std::array::from_fn(|k| d[k] / (t1 - t0));
+        let c: [f64; 3] = std::array::from_fn(|k| s0[k] - u[k] * t0);
+        !w.moving.iter().any(|o| {
+            let rel: [f64; 3] = std::array::from_fn(|k| u[k] - o.v[k]);
+            meets(c, rel, o.lo, o.hi, t0.max(o.start), t1.min(o.end))
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::WorldGraph;
+
+    /// A 100 x 40 x 30 m world, radius 0.5, with a building at x 40..50
+    /// and a box at x 70..72 moving at -5 m/s along x from t = 0.
+    fn graph() -> WorldGraph {
+        let text = r#"
+[mission]
+name = "t"
+horizon = 20.0
+[world]
+min = [0.0, 0.0, 0.0]
+max = [100.0, 40.0, 30.0]
+[[world.obstacles]]
+name = "b"
+kind = "building"
+min = [40.0, 10.0, 0.0]
+max = [50.0, 30.0, 20.0]
+[[world.moving_obstacles]]
+name = "m"
+min = [70.0, 15.0, 24.0]
+max = [72.0, 25.0, 28.0]
+velocity = [-5.0, 0.0, 0.0]
+start = 0.0
+[agent_defaults]
+max_speed = 10.0
+capacity = 1
+radius = 0.5
+[[agents]]
+name = "a"
+start = [5.0, 20.0, 10.0]
+[[tasks]]
+name = "t"
+position = [90.0, 20.0, 10.0]
+reward = 1.0
+"#;
+        let sc = scenario::Scenario::from_toml(text, "<test>").unwrap();
+        WorldGraph::build(&sc, 0.5).unwrap()
+    }
+
+    #[test]
+    fn segments_are_checked_against_static_and_moving_boxes() {
+        let g = graph();
+        // Through the building (inflated: x 39.5..50.5, z < 20.5), over it,
+        // and ending on its inflated face (touching is allowed).
+        assert!(!g.segment_free([30.0, 20.0, 10.0], 0.0, [60.0, 20.0, 10.0], 3.0));
+        assert!(g.segment_free([30.0, 20.0, 21.0], 0.0, [60.0, 20.0, 21.0], 3.0));
+        assert!(g.segment_free([30.0, 20.0, 10.0], 0.0, [39.5, 20.0, 10.0], 1.0));
+        // Out of the world box (shrunk by the radius).
+        assert!(!g.segment_free([5.0, 20.0, 10.0], 0.0, [5.0, 20.0, 29.8], 1.0));
+        // Head-on with the moving box at z = 26: at 10 m/s from x 55 the
+        // agent meets it (x 69.5 - 5t .. 72.5 - 5t) near t = 1; flying the
+        // same line 10 s later it is long past; hovering in its path at
+        // x 60 it arrives at t ~ 1.9.
+        assert!(!g.segment_free([55.0, 20.0, 26.0], 0.0, [75.0, 20.0, 26.0], 2.0));
+        assert!(g.segment_free([55.0, 20.0, 26.0], 10.0, [75.0, 20.0, 26.0], 12.0));
+        assert!(g.segment_free([60.0, 20.0, 26.0], 0.0, [60.0, 20.0, 26.0], 1.5));
+        assert!(!g.segment_free([60.0, 20.0, 26.0], 0.0, [60.0, 20.0, 26.0], 2.0));
     }
 }

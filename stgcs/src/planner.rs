@@ -314,12 +314,19 @@ impl Planner {
         }
         // A curve lasts at least order × min_dt; a departure that close to
         // the end of every set it is in (beside an obstacle about to
-        // vanish) has no first curve. It hovers that long where it is, if
-        // that is free, and the leg is planned from there.
+        // vanish) has no first curve in the graph. Its first curve is flown
+        // outside it, if free: straight at full speed towards where the
+        // free-space optimum arrives, or a hover; the leg is planned from
+        // its end, and the cheaper of the two kept.
         let hover = st.order as f64 * st.min_dt;
         let trapped = (sources.iter()).all(|&i| self.graph.set_bbox(i).1[3] < t0 + hover - EPS);
-        if trapped && t0 + hover <= h && self.graph.hover_free(s0, t0, t0 + hover) {
-            return self.plan_after_hover(from, to, sources[0], hover, c_free, t_all);
+        if trapped && t0 + hover <= h {
+            if let Some(leg) = self.plan_after_first_curve(from, to, sources[0], hover, c_free) {
+                return LegSolve {
+                    total_ms: t_all.elapsed().as_secs_f64() * 1e3,
+                    ..leg
+                };
+            }
         }
         if !(0..self.graph.num_sets()).any(|i| self.target_span(i, to, w0, w1).is_some()) {
             leg.plan.reason = Some(NoPlanReason::TargetBlocked);
@@ -499,39 +506,89 @@ impl Planner {
         leg
     }
 
-    /// The leg from `from` after hovering there for `hover` seconds (see
-    /// [`Self::plan_with_problem`]): the hover is the plan's first curve,
-    /// in `first_set`, and costs w_t·hover; the exported problem is the
-    /// one from the hover's end. The bound is the free-space cost of the
-    /// leg itself (the later departure's bound is not one for this leg).
-    fn plan_after_hover(
+    /// The leg from `from` whose first curve, `dur` seconds long, is flown
+    /// outside the graph (see [`Self::plan_with_problem`]): straight at
+    /// full speed towards the target's position at the free-space optimal
+    /// arrival, or a hover, whichever is free and gives the cheaper leg
+    /// (the hover is not planned when the flight's leg already costs no
+    /// more than the hover's free-space bound). The curve is the plan's
+    /// first, in `first_set`; the exported problem is the one from its
+    /// end. The bound is the free-space cost of the leg itself. None when
+    /// neither curve is free.
+    fn plan_after_first_curve(
         &self,
         from: &Departure,
         to: &Target,
         first_set: usize,
-        hover: f64,
+        dur: f64,
         c_free: f64,
-        t_all: Instant,
-    ) -> LegSolve {
-        let later = Departure {
-            position: from.position,
-            time: from.time + hover,
+    ) -> Option<LegSolve> {
+        let st = &self.settings;
+        let w = st.weights;
+        let (s0, t1) = (from.position, from.time + dur);
+        let (_, tf) = self.free_space_optimum(from, to)?;
+        let q = to.position_at(tf);
+        let gap = [q[0] - s0[0], q[1] - s0[1], q[2] - s0[2]];
+        let d = norm3(&gap);
+        let step = if d > 0.0 {
+            (st.max_speed * dur * (1.0 - 1e-6)).min(d) / d
+        } else {
+            0.0
         };
-        let mut leg = self.plan_with_problem(&later, to);
-        if leg.plan.status == PlanStatus::Solved {
-            let d = self.settings.order as usize;
-            let s = from.position;
-            let curve: Vec<Point4> = (0..=d)
-                .map(|i| [s[0], s[1], s[2], from.time + hover * i as f64 / d as f64])
-                .collect();
-            leg.plan.control_points.insert(0, curve);
-            leg.plan.set_path.insert(0, first_set);
-            leg.plan.cost += self.settings.weights.time * hover;
-            leg.plan.lower_bound = Some(c_free);
-            leg.plan.bound_source = Some(BoundSource::FreeSpace);
+        let toward: [f64; 3] = std::array::from_fn(|k| s0[k] + step * gap[k]);
+        let mut ends = vec![toward];
+        if toward != s0 {
+            ends.push(s0);
         }
-        leg.total_ms = t_all.elapsed().as_secs_f64() * 1e3;
-        leg
+        let mut best: Option<LegSolve> = None;
+        for s1 in ends {
+            let curve_cost =
+                w.time * dur + w.distance * norm3(&std::array::from_fn(|k| s1[k] - s0[k]));
+            let later = Departure {
+                position: s1,
+                time: t1,
+            };
+            if let Some(b) = best
+                .as_ref()
+                .filter(|b| b.plan.status == PlanStatus::Solved)
+            {
+                // The hover's leg costs at least this.
+                let floor = self.free_space_cost(&later, to).unwrap_or(f64::INFINITY);
+                if b.plan.cost <= floor + curve_cost {
+                    break;
+                }
+            }
+            if !self.graph.segment_free(s0, from.time, s1, t1) {
+                continue;
+            }
+            let mut leg = self.plan_with_problem(&later, to);
+            if leg.plan.status == PlanStatus::Solved {
+                let n = st.order as usize;
+                let curve: Vec<Point4> = (0..=n)
+                    .map(|i| {
+                        let f = i as f64 / n as f64;
+                        let p: [f64; 3] = std::array::from_fn(|k| s0[k] + f * (s1[k] - s0[k]));
+                        [p[0], p[1], p[2], from.time + f * dur]
+                    })
+                    .collect();
+                leg.plan.control_points.insert(0, curve);
+                leg.plan.set_path.insert(0, first_set);
+                leg.plan.cost += curve_cost;
+                leg.plan.lower_bound = Some(c_free);
+                leg.plan.bound_source = Some(BoundSource::FreeSpace);
+            }
+            let better = match best.as_ref() {
+                None => true,
+                Some(b) => {
+                    leg.plan.status == PlanStatus::Solved
+                        && (b.plan.status != PlanStatus::Solved || leg.plan.cost < b.plan.cost)
+                }
+            };
+            if better {
+                best = Some(leg);
+            }
+        }
+        best
     }
 
     /// A 4D box containing every trajectory that could matter under the
@@ -701,6 +758,11 @@ impl Planner {
     /// Lower bound on the cost of the leg ignoring obstacles (None: the
     /// target cannot be reached in its window even in free space).
     pub fn free_space_cost(&self, from: &Departure, to: &Target) -> Option<f64> {
+        self.free_space_optimum(from, to).map(|o| o.0)
+    }
+
+    /// [`Self::free_space_cost`] and the arrival time that attains it.
+    fn free_space_optimum(&self, from: &Departure, to: &Target) -> Option<(f64, f64)> {
         let st = &self.settings;
         let (s0, t0) = (from.position, from.time);
         let w0 = to.window[0].max(t0);
@@ -726,7 +788,8 @@ impl Planner {
                 c
             }
         };
-        Some(min_convex(w0, w1, &f).1)
+        let (tf, c) = min_convex(w0, w1, &f);
+        Some((c, tf))
     }
 
     /// The pruned GCS problem for cost cap `cap` (+inf: only the window),

@@ -85,7 +85,11 @@ pub fn random_world(rng: &mut ChaCha8Rng, n_boxes: usize, n_moving: usize) -> sc
     // The start is placed by the test (any free point); this one is a corner.
     s += "[[agents]]\nname = \"a\"\nstart = [2.0, 2.0, 2.0]\n\n";
     s += "[[tasks]]\nname = \"t\"\nposition = [2.0, 2.0, 3.0]\nreward = 1.0\n\n";
-    s += "[planner]\norder = 3\nmin_dt = 0.05\nweights = { time = 1.0, distance = 0.02, smooth = 0.01 }\n";
+    // `STGCS_PLANNER` (diagnostics): another [planner] table body.
+    let planner = std::env::var("STGCS_PLANNER").unwrap_or_else(|_| {
+        "order = 3\nmin_dt = 0.05\nweights = { time = 1.0, distance = 0.02, smooth = 0.01 }".into()
+    });
+    s += &format!("[planner]\n{planner}\n");
     let sc = scenario::Scenario::from_toml(&s, "<random>").unwrap_or_else(|e| panic!("{e}\n{s}"));
     if let Ok(dir) = std::env::var("STGCS_DUMP") {
         std::fs::write(format!("{dir}/world-{seed}.toml"), &s).unwrap();
@@ -272,7 +276,7 @@ fn run_sized(seed: u64, worlds: usize, legs: usize, boxes: usize, moving: usize)
 }
 
 #[test]
-#[ignore = "diagnostics: STGCS_SEED=n [STGCS_BOXES=15 STGCS_MOVING=4] STGCS_DUMP=dir"]
+#[ignore = "diagnostics: STGCS_SEED=n [STGCS_BOXES=15 STGCS_MOVING=4 STGCS_PLANNER=toml] STGCS_DUMP=dir"]
 fn one_seed() {
     let var = |k: &str, d: u64| std::env::var(k).map_or(d, |s| s.parse().unwrap());
     let seed = var("STGCS_SEED", 1);

@@ -492,17 +492,43 @@ fn obstacles_appearing_moments_apart_do_not_cut_the_free_space_in_time() {
 }
 
 /// Leaving at t = 4.95, the departure's set (beside a box that vanishes
-/// at 5) has no room for a 0.15 s curve: the agent hovers 0.15 s first
-/// (5.15 s in all). Before 18 Dec: "not connected" (random oracle worlds
-/// with eight moving obstacles, 2 of ~1400 legs).
+/// at 5) has no room for a 0.15 s curve. The first curve is flown outside
+/// the graph, straight towards the goal at full speed, and the leg costs
+/// what the straight line does (5 s). Before 18 Dec: "not connected"
+/// (random oracle worlds with eight moving obstacles, 2 of ~1400 legs);
+/// then a 0.15 s hover first (5.15 s; 1.9 % above an independent planner
+/// on a random world with 25 buildings).
 #[test]
-fn a_departure_just_before_its_set_ends_hovers_first() {
+fn a_departure_just_before_its_set_ends_flies_its_first_curve_outside_the_graph() {
     let boxes = [still_box("gone", CORNER, 0.0, Some(5.0))];
-    straight_line_legs(&boxes, &[4.95]);
     let sc = straight_line_world(&boxes);
-    let plan = planner(&sc).plan(&dep(&sc, 4.95), &task(&sc, "goal"));
+    let t = task(&sc, "goal");
+    let plan = planner(&sc).plan(&dep(&sc, 4.95), &t);
+    assert_eq!(plan.status, PlanStatus::Solved, "{:?}", plan.reason);
+    assert!((plan.cost - 5.0).abs() < 1e-3, "cost {}", plan.cost);
+    let first = &plan.control_points[0];
+    let (a, b) = (first[0], first[first.len() - 1]);
+    assert_eq!(a[..3], sc.agents[0].start[..]);
+    assert!((b[0] - a[0] - 1.5).abs() < 1e-4 && b[1] == a[1] && b[2] == a[2]);
+    assert!((b[3] - 5.1).abs() < 1e-9);
+    assert_eq!(plan.control_points.len(), plan.set_path.len());
+    check_verified(&sc, &plan, &t);
+}
+
+/// A trapped departure facing a wall 1 m ahead that stands until 5.2 s
+/// (leaving at 5.1 s, every set there ends at 5.2): the straight first
+/// curve would hit the wall, so the agent hovers 0.15 s where it is, and
+/// the wall is gone by then (5.15 s in all).
+#[test]
+fn a_trapped_departure_facing_a_wall_hovers_first() {
+    let wall = ([11.0, 15.0, 0.0], [12.0, 25.0, 15.0]);
+    let sc = straight_line_world(&[still_box("wall", wall, 0.0, Some(5.2))]);
+    let t = task(&sc, "goal");
+    let plan = planner(&sc).plan(&dep(&sc, 5.1), &t);
+    assert_eq!(plan.status, PlanStatus::Solved, "{:?}", plan.reason);
     let hover = &plan.control_points[0];
     assert!(hover.iter().all(|p| p[..3] == sc.agents[0].start[..]));
-    assert!((hover[hover.len() - 1][3] - 5.1).abs() < 1e-9);
-    assert_eq!(plan.control_points.len(), plan.set_path.len());
+    assert!((hover[hover.len() - 1][3] - 5.25).abs() < 1e-9);
+    assert!((plan.cost - 5.15).abs() < 1e-3, "cost {}", plan.cost);
+    check_verified(&sc, &plan, &t);
 }
