@@ -41,6 +41,9 @@ pub struct Commit {
     pub stats: ScorerStats,
     /// Bundle-building counters (candidates, solved, pruned) then.
     pub bundle_stats: cbba::BundleStats,
+    /// Unassigned tasks it left alone though its bundle had room, and why
+    /// ([`cbba::CbbaAgent::declined`]).
+    pub declined: Vec<(usize, cbba::Declined)>,
 }
 
 /// What the worker sends back.
@@ -292,6 +295,9 @@ fn with_service(mut curves: Vec<Vec<[f64; 4]>>, until: f64) -> Vec<Vec<[f64; 4]>
 fn commit(scenario: &Scenario, agent: &CbbaAgent, scorer: &mut AnyScorer) -> Commit {
     let committed = agent.committed(scorer);
     let plans = scorer.leg_plans(&committed.path);
+    let declined = (0..scenario.tasks.len())
+        .filter_map(|j| agent.declined(scorer, j).map(|d| (j, d)))
+        .collect();
     let legs: Vec<LegResult> = committed
         .legs
         .iter()
@@ -334,5 +340,6 @@ fn commit(scenario: &Scenario, agent: &CbbaAgent, scorer: &mut AnyScorer) -> Com
         legs,
         stats: scorer.stats(),
         bundle_stats: agent.bundle_stats(),
+        declined,
     }
 }

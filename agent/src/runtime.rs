@@ -25,7 +25,7 @@ use crate::{AgentConfig, AgentError, Result, Security};
 use cbba::CbbaAgent;
 use cbba_results::{
     duplicate_result_path, write_result, write_result_at, AgentResult, AgentStatus, Counters,
-    TaskView,
+    DeclineReason, DeclinedTask, TaskView,
 };
 use netem::Netem;
 use std::future::Future;
@@ -380,6 +380,7 @@ fn result(
         legs: vec![],
         stats: Default::default(),
         bundle_stats: Default::default(),
+        declined: vec![],
     });
     let agent = &scenario.agents[cfg.id];
     AgentResult {
@@ -421,6 +422,15 @@ fn result(
             .mismatch()
             .filter(|_| status == AgentStatus::WrongMission)
             .map(|m| mismatch_text(cfg, m)),
+        declined: (commit.declined.iter())
+            .map(|&(j, d)| DeclinedTask {
+                task: name(j),
+                reason: match d {
+                    cbba::Declined::NoFeasibleInsertion => DeclineReason::NoFeasibleInsertion,
+                    cbba::Declined::NoPositiveScore => DeclineReason::NoPositiveScore,
+                },
+            })
+            .collect(),
     }
 }
 

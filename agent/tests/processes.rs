@@ -2,6 +2,7 @@
 //! test does not depend on the ST-GCS planner's speed).
 
 use agent::{AgentResult, AgentStatus, Gossip, Keys, StateMessage, WIRE_VERSION};
+use cbba_results::DeclineReason;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -391,6 +392,42 @@ fn alone_it_times_out_with_exit_3_and_writes_its_state() {
     assert_eq!(r.status, AgentStatus::Timeout);
     assert_eq!(r.counters.messages_received, 0);
     assert!(!r.bundle.is_empty(), "it bid alone");
+}
+
+/// A lone agent with room left says in its result file which unassigned
+/// tasks it declined and why: one out of reach in its window (90 m in
+/// 2 s at 10 m/s), one whose reward is below its cost.
+#[test]
+fn an_agent_with_room_lists_the_tasks_it_declined() {
+    let dir = temp_dir("declined");
+    let text = SCENARIO.replace("NAME", "declined").replacen(
+        "[[agents]]\nname = \"b\"\nstart = [95.0, 95.0, 5.0]\n",
+        "",
+        1,
+    ) + "\n[[tasks]]\nname = \"late\"\nposition = [95.0, 5.0, 5.0]\nwindow = [0.0, 2.0]\nreward = 50.0\n\
+         \n[[tasks]]\nname = \"poor\"\nposition = [95.0, 50.0, 25.0]\nreward = 0.5\n";
+    let text = text.replace("capacity = 2", "capacity = 9");
+    let config = dir.join("scenario.toml");
+    std::fs::write(&config, text).expect("write scenario");
+    let out = dir.join("out");
+    let o = wait(
+        spawn(&config, 0, &out, &[free_port()], None, &[]),
+        Duration::from_secs(30),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r = read_result(&out, 0);
+    assert_eq!(r.status, AgentStatus::Done);
+    assert_eq!(r.path.len(), 4, "{:?}", r.path);
+    let reasons: Vec<(&str, DeclineReason)> = (r.declined.iter())
+        .map(|d| (d.task.as_str(), d.reason))
+        .collect();
+    assert_eq!(
+        reasons,
+        [
+            ("late", DeclineReason::NoFeasibleInsertion),
+            ("poor", DeclineReason::NoPositiveScore)
+        ]
+    );
 }
 
 /// `cbba-agent keys` for the scenario in `dir`, into `dir/keys`.

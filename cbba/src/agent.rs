@@ -88,6 +88,17 @@ struct Step {
     cap: f64,
 }
 
+/// Why an agent with room does not bid on an unassigned task
+/// ([`CbbaAgent::declined`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Declined {
+    /// Every insertion into its path is infeasible (a window missed, the
+    /// target unreachable, or a later task made late).
+    NoFeasibleInsertion,
+    /// Some insertion is feasible, but none adds to its score.
+    NoPositiveScore,
+}
+
 /// The step's winner so far: (raw marginal score, task, insertion index).
 type Best = Option<(f64, usize, usize)>;
 
@@ -187,20 +198,13 @@ impl CbbaAgent {
         }
         let mut grew = false;
         while self.bundle.len() < self.cfg.capacity {
-            let base = scorer.evaluate(&self.path);
-            if !base.feasible {
-                // The held path can no longer be planned: add nothing to it.
+            let cap = match (self.cfg.bid_warping, self.bundle.last()) {
+                (true, Some(&last)) => self.y[last],
+                _ => f64::INFINITY,
+            };
+            // A held path that can no longer be planned gets nothing added.
+            let Some(step) = self.step(scorer, cap) else {
                 break;
-            }
-            let base_rewards = self.rewards_of(&self.path);
-            let step = Step {
-                base_score: base_rewards - base.cost(),
-                base,
-                base_rewards,
-                cap: match (self.cfg.bid_warping, self.bundle.last()) {
-                    (true, Some(&last)) => self.y[last],
-                    _ => f64::INFINITY,
-                },
             };
             let best = if self.cfg.bundle.pruning {
                 self.best_pruned(scorer, &step)
@@ -215,6 +219,21 @@ impl CbbaAgent {
             grew = true;
         }
         grew
+    }
+
+    /// The held path's plan and score, or None if it cannot be planned.
+    fn step(&self, scorer: &mut dyn Scorer, cap: f64) -> Option<Step> {
+        let base = scorer.evaluate(&self.path);
+        if !base.feasible {
+            return None;
+        }
+        let base_rewards = self.rewards_of(&self.path);
+        Some(Step {
+            base_score: base_rewards - base.cost(),
+            base,
+            base_rewards,
+            cap,
+        })
     }
 
     /// Where the insertion at index `k` departs: the start or the meeting
@@ -528,6 +547,42 @@ impl CbbaAgent {
             arrivals: eval.legs.iter().map(|l| l.arrival_time).collect(),
             feasible: eval.feasible,
             legs: eval.legs,
+        }
+    }
+
+    /// Why this agent does not bid on task `j`, though its bundle has
+    /// room and nobody holds `j`; `None` when it could bid (a positive
+    /// marginal score at some insertion), or when `j` is held, in its
+    /// bundle, or its bundle is full. For the result file: a task left
+    /// unassigned is the allocation's to explain only if a survivor with
+    /// room could have taken it (a greedy auction fills bundles in bid
+    /// order, so a task no survivor can still fit in is not a fault).
+    /// Plans the insertions as bundle building would (cache hits there).
+    pub fn declined(&self, scorer: &mut dyn Scorer, j: usize) -> Option<Declined> {
+        if j >= self.n_tasks()
+            || self.z[j].is_some()
+            || self.bundle.contains(&j)
+            || self.bundle.len() >= self.cfg.capacity
+        {
+            return None;
+        }
+        let Some(step) = self.step(scorer, f64::INFINITY) else {
+            return Some(Declined::NoFeasibleInsertion);
+        };
+        let mut best = f64::NEG_INFINITY;
+        for k in 0..=self.path.len() {
+            let dep = Self::departure(scorer, &step, k);
+            let t = scorer.evaluate_from(&dep, &self.tail(j, k));
+            if t.feasible {
+                best = best.max(self.marginal(&step, j, k, &t));
+            }
+        }
+        if best == f64::NEG_INFINITY {
+            Some(Declined::NoFeasibleInsertion)
+        } else if best <= 0.0 {
+            Some(Declined::NoPositiveScore)
+        } else {
+            None
         }
     }
 

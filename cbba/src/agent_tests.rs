@@ -189,6 +189,28 @@ fn infeasible_tasks_are_never_bid_on() {
     assert_eq!(a.z()[0], None);
 }
 
+/// An agent with room says why it leaves an unassigned task alone: no
+/// insertion is feasible (out of reach in its window), or none scores
+/// above zero (reward below the cost); a task it could bid on, one it
+/// holds, and any task once its bundle is full get no reason.
+#[test]
+fn an_agent_with_room_says_why_it_declines_a_task() {
+    let mut late = task("late", 1000.0, 1e6);
+    late.window = Some([0.0, 5.0]); // 100 s away at 10 m/s
+    let tasks = [late, task("ok", 10.0, 10.0), task("poor", 500.0, 20.0)];
+    let mut sc = StraightLineScorer::new([0.0; 3], 10.0, time_only(), &tasks).unwrap();
+    let mut a = agent(0, 1, &tasks, 3, false);
+    assert_eq!(a.declined(&mut sc, 1), None);
+    a.build_bundle(&mut sc);
+    assert_eq!(a.bundle(), &[1]);
+    assert_eq!(a.declined(&mut sc, 0), Some(Declined::NoFeasibleInsertion));
+    assert_eq!(a.declined(&mut sc, 2), Some(Declined::NoPositiveScore));
+    assert_eq!(a.declined(&mut sc, 1), None);
+    let mut full = agent(0, 1, &tasks, 1, false);
+    full.build_bundle(&mut sc);
+    assert_eq!(full.declined(&mut sc, 0), None);
+}
+
 #[test]
 fn inserting_before_a_windowed_task_that_would_then_be_missed_is_rejected() {
     // Task w at 100 must be met by t = 10 exactly reachable directly; a

@@ -90,7 +90,7 @@ pub mod sim;
 mod stgcs_scorer;
 mod straight;
 
-pub use agent::{AgentConfig, CbbaAgent};
+pub use agent::{AgentConfig, CbbaAgent, Declined};
 pub use bundle::{BundleSettings, BundleStats};
 pub use consensus::{decide, Action, Decision, Side};
 pub use message::{digest_of, CbbaMessage, Invalid};

@@ -20,7 +20,8 @@ pub struct Invariants {
     /// bundles within capacity and paths a reordering of bundles.
     pub conflict_free: bool,
     /// No task still won by an absent agent; unassigned tasks only when
-    /// every present agent's bundle is full.
+    /// every present agent's bundle is full, or every one with room
+    /// declined the task (no feasible or profitable insertion).
     pub complete: bool,
     /// Tasks nobody won (in scenario order).
     pub unassigned: Vec<String>,
@@ -209,11 +210,33 @@ pub fn check(scenario: &Scenario, alive: &[&AgentResult], absent: &BTreeSet<usiz
     }
     if !unassigned.is_empty() && !alive.is_empty() {
         if spare > 0 {
-            complete = false;
-            problems.push(format!(
-                "incomplete: {} unassigned while survivors had {spare} free bundle slots",
-                unassigned.join(", ")
-            ));
+            // A greedy auction fills bundles in bid order: a task left
+            // over is no fault when every survivor with room has no
+            // feasible, or no profitable, insertion for it (each says so
+            // in its result file).
+            let roomy: Vec<&AgentResult> = (alive.iter().copied())
+                .filter(|r| r.path.len() < scenario.agents[r.id].capacity)
+                .collect();
+            let (declined, open): (Vec<String>, Vec<String>) = unassigned
+                .iter()
+                .cloned()
+                .partition(|t| (roomy.iter()).all(|r| r.declined.iter().any(|d| d.task == *t)));
+            if !declined.is_empty() {
+                let ids: Vec<String> = roomy.iter().map(|r| r.id.to_string()).collect();
+                notes.push(format!(
+                    "declined: {} unassigned; every survivor with room ({} {}) has no feasible or profitable insertion for it",
+                    declined.join(", "),
+                    if ids.len() == 1 { "agent" } else { "agents" },
+                    ids.join(", ")
+                ));
+            }
+            if !open.is_empty() {
+                complete = false;
+                problems.push(format!(
+                    "incomplete: {} unassigned while survivors had {spare} free bundle slots",
+                    open.join(", ")
+                ));
+            }
         } else {
             notes.push(format!(
                 "capacity-limited: {} unassigned, every survivor's bundle is full",

@@ -2,7 +2,9 @@
 //! kills, missing and bad files, verification of real (straight-line)
 //! trajectories, separation, the table, pictures and the CLI's errors.
 
-use cbba_results::{AgentResult, AgentStatus, Counters, LegResult, TaskView};
+use cbba_results::{
+    AgentResult, AgentStatus, Counters, DeclineReason, DeclinedTask, LegResult, TaskView,
+};
 use report::{AgentFile, Outcome, RunInfo, Summary};
 use scenario::Scenario;
 use std::path::PathBuf;
@@ -165,6 +167,7 @@ fn result(s: &Scenario, id: usize, path: &[&str], winners: &[Option<usize>]) -> 
         config_mismatch: None,
         longest_stall_s: 0.1,
         released_after_stall: false,
+        declined: vec![],
     }
 }
 
@@ -413,6 +416,39 @@ fn unassigned_task_fails_only_with_spare_capacity() {
     let sum = summarize(&s1, &files, &info);
     assert!(sum.complete && sum.ok, "{:?}", sum.problems);
     assert!(sum.notes.iter().any(|n| n.contains("capacity-limited")));
+}
+
+/// A task left over with room to spare passes only when every survivor
+/// with room says it has no feasible (or profitable) insertion for it.
+#[test]
+fn an_unassigned_task_every_survivor_with_room_declined_passes() {
+    let s = scenario();
+    let w = [Some(0), Some(1), None];
+    let declined = |r: &mut AgentResult| {
+        r.declined.push(DeclinedTask {
+            task: "Mover".into(),
+            reason: DeclineReason::NoFeasibleInsertion,
+        })
+    };
+    let mut rs = vec![
+        result(&s, 0, &["T0"], &w),
+        result(&s, 1, &["T1"], &w),
+        result(&s, 2, &[], &w),
+    ];
+    // Agents 0 and 1 decline it, agent 2 (also with room) does not.
+    declined(&mut rs[0]);
+    declined(&mut rs[1]);
+    let sum = summarize(&s, &loaded(rs.clone()), &RunInfo::default());
+    assert!(!sum.complete);
+    assert!(sum.reason().unwrap().contains("Mover unassigned"));
+    declined(&mut rs[2]);
+    let sum = summarize(&s, &loaded(rs), &RunInfo::default());
+    assert!(sum.complete && sum.ok, "{:?}", sum.problems);
+    let note = sum.notes.iter().find(|n| n.contains("declined")).unwrap();
+    assert!(
+        note.contains("Mover") && note.contains("agents 0, 1, 2"),
+        "{note}"
+    );
 }
 
 #[test]

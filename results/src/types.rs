@@ -215,6 +215,28 @@ pub struct AgentResult {
     /// How it talked to its peers (`None`: a file from before this field).
     #[serde(default)]
     pub transport: Option<TransportKind>,
+    /// Tasks nobody won at the end that this agent left alone though its
+    /// bundle had room, and why (scenario order): the report passes such
+    /// a task only if every survivor with room declined it.
+    #[serde(default)]
+    pub declined: Vec<DeclinedTask>,
+}
+
+/// An unassigned task an agent with room did not bid on.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct DeclinedTask {
+    pub task: String,
+    pub reason: DeclineReason,
+}
+
+/// Why (`cbba::Declined`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DeclineReason {
+    /// Every insertion into its path is infeasible.
+    NoFeasibleInsertion,
+    /// Some insertion is feasible, none adds to its score.
+    NoPositiveScore,
 }
 
 /// The link an agent ran over (issue 13).
