@@ -17,8 +17,10 @@
 //!   capacity and paths a reordering of bundles.
 //! * **Complete**: no task is still won by a killed agent; a task nobody
 //!   won is a failure while some survivor had spare capacity (it could
-//!   have taken it), and only a note when every survivor is full (a
-//!   capacity shortfall after a kill is not the algorithm's fault).
+//!   have taken it), unless every survivor with room declined it in its
+//!   result file (no feasible or profitable insertion into its path), and
+//!   only a note when every survivor is full (a capacity shortfall after a
+//!   kill is not the algorithm's fault).
 //! * **Verified**: [`stgcs::verify::verify_trajectory`] on every survivor's
 //!   trajectory (static and moving obstacles, speed, bounds, horizon, task
 //!   met at its time), plus checks of our own: the trajectory starts at the
@@ -32,7 +34,7 @@
 use crate::check::check;
 use crate::traj::Separation;
 use cbba_results::{AgentResult, AgentStatus, TransportKind};
-use scenario::{NetemConfig, Scenario};
+use scenario::{NetemConfig, Scenario, Topology};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use stgcs::verify::{verify_trajectory, VerifyReport};
@@ -550,6 +552,9 @@ pub fn summarize(
     if survivors.is_empty() {
         problems.push("every agent was killed".into());
     }
+    if let Some(cut) = topology_cut(scenario, &survivors, &info.killed) {
+        notes.push(cut);
+    }
 
     let all_present = alive.len() == survivors.len();
     // An agent that stopped misconfigured holds no plan of this team.
@@ -826,4 +831,61 @@ fn finish(
         },
         violations,
     }
+}
+
+/// When the kills left the survivors in more than one part of the
+/// topology (a line's or star's relay killed), the note that says so:
+/// survivors in different parts cannot hear each other, so they finish
+/// split and cannot agree (the run fails by construction, not by CBBA).
+fn topology_cut(
+    scenario: &Scenario,
+    survivors: &[usize],
+    killed: &BTreeSet<usize>,
+) -> Option<String> {
+    if killed.is_empty() || survivors.len() < 2 {
+        return None;
+    }
+    let mut part: Vec<Option<usize>> = vec![None; scenario.agents.len()];
+    let mut parts: Vec<Vec<usize>> = Vec::new();
+    for &s in survivors {
+        if part[s].is_some() {
+            continue;
+        }
+        let (k, mut todo) = (parts.len(), vec![s]);
+        part[s] = Some(k);
+        let mut members = Vec::new();
+        while let Some(a) = todo.pop() {
+            members.push(a);
+            for &b in survivors {
+                if part[b].is_none() && scenario.linked(a, b) {
+                    part[b] = Some(k);
+                    todo.push(b);
+                }
+            }
+        }
+        members.sort();
+        parts.push(members);
+    }
+    if parts.len() < 2 {
+        return None;
+    }
+    let topology = match &scenario.comms.topology {
+        Topology::Full => "full".to_string(),
+        Topology::Ring => "ring".into(),
+        Topology::Line => "line".into(),
+        Topology::Star => "star".into(),
+        Topology::Range(r) => format!("range {r} m"),
+    };
+    let list = |v: &[usize]| {
+        v.iter()
+            .map(|a| a.to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let killed: Vec<usize> = killed.iter().copied().collect();
+    Some(format!(
+        "topology cut: killing agent(s) {} split the {topology} topology into {}: agents in different parts cannot hear each other, so they cannot agree",
+        list(&killed),
+        parts.iter().map(|p| format!("{{{}}}", list(p))).collect::<Vec<_>>().join(" | ")
+    ))
 }

@@ -418,6 +418,44 @@ fn unassigned_task_fails_only_with_spare_capacity() {
     assert!(sum.notes.iter().any(|n| n.contains("capacity-limited")));
 }
 
+/// Killing the hub of a star leaves the other two unable to hear each
+/// other: the report says the topology was cut, and into which parts; a
+/// leaf's kill cuts nothing.
+#[test]
+fn a_kill_that_cuts_the_topology_is_named() {
+    let text = SCENARIO.to_string() + "\n[comms]\ntopology = \"star\"\n";
+    let s = Scenario::from_toml(&text, "fixture.toml").unwrap();
+    let w = [Some(1), Some(2), None];
+    let files = |dead: usize| -> Vec<AgentFile> {
+        (0..3)
+            .map(|i| match i {
+                _ if i == dead => AgentFile::Missing(PathBuf::from("x")),
+                1 => AgentFile::Loaded(Box::new(result(&s, 1, &["T0"], &w))),
+                _ => AgentFile::Loaded(Box::new(result(&s, i, &["T1"], &w))),
+            })
+            .collect()
+    };
+    let info = |k: usize| RunInfo {
+        killed: [k].into(),
+        ..RunInfo::default()
+    };
+    let sum = summarize(&s, &files(0), &info(0));
+    let cut = sum.notes.iter().find(|n| n.contains("topology cut"));
+    assert!(
+        cut.is_some_and(|n| n.contains("agent(s) 0")
+            && n.contains("star")
+            && n.contains("{1} | {2}")),
+        "{:?}",
+        sum.notes
+    );
+    let sum = summarize(&s, &files(2), &info(2));
+    assert!(
+        !sum.notes.iter().any(|n| n.contains("topology cut")),
+        "{:?}",
+        sum.notes
+    );
+}
+
 /// A task left over with room to spare passes only when every survivor
 /// with room says it has no feasible (or profitable) insertion for it.
 #[test]
