@@ -95,7 +95,7 @@ pub enum Declined {
     /// Every insertion into its path is infeasible (a window missed, the
     /// target unreachable, or a later task made late).
     NoFeasibleInsertion,
-    /// Some insertion is feasible, but none adds to its score.
+    /// No insertion adds to its score (feasible or not).
     NoPositiveScore,
 }
 
@@ -246,6 +246,34 @@ impl CbbaAgent {
         }
     }
 
+    /// An upper bound u ≥ the marginal score of inserting `j` at `k`, from
+    /// the scorer's admissible cost bound, with that insertion's departure
+    /// and tail; None when the scorer says it is surely infeasible.
+    fn optimistic(
+        &self,
+        scorer: &dyn Scorer,
+        step: &Step,
+        j: usize,
+        k: usize,
+    ) -> Option<(f64, Departure, Vec<usize>)> {
+        let dep = Self::departure(scorer, step, k);
+        let tail = self.tail(j, k);
+        let lb = scorer.cost_lower_bound(&dep, &tail)?;
+        let lb = if lb.is_nan() { f64::NEG_INFINITY } else { lb };
+        let r = self.cfg.rewards[j];
+        let replaced = step.base.legs[k..].iter().fold(0.0, |a, l| a + l.cost);
+        // c = R_j + (replaced legs) − (new legs) ≤ u; the margin covers
+        // rounding in `marginal`.
+        let margin = 1e-9
+            * (1.0
+                + r.abs()
+                + replaced.abs()
+                + lb.abs()
+                + step.base_rewards.abs()
+                + step.base.cost());
+        Some((r + replaced - lb + margin, dep, tail))
+    }
+
     /// The path from insertion index `k` on with `j` inserted there.
     fn tail(&self, j: usize, k: usize) -> Vec<usize> {
         let mut tail = Vec::with_capacity(self.path.len() - k + 1);
@@ -332,7 +360,6 @@ impl CbbaAgent {
     /// with u below the best exact score, or equal to it but after it in
     /// (task, index) order: no later candidate can be better.
     fn best_pruned(&mut self, scorer: &mut dyn Scorer, step: &Step) -> Best {
-        let base_cost = step.base.cost();
         // (bound, task, index), and the tails to evaluate.
         let mut cands: Vec<(f64, usize, usize)> = Vec::new();
         let mut tails: Vec<(Departure, Vec<usize>)> = Vec::new();
@@ -341,26 +368,11 @@ impl CbbaAgent {
             if self.bundle.contains(&j) {
                 continue;
             }
-            let r = self.cfg.rewards[j];
             for k in 0..=self.path.len() {
                 considered += 1;
-                let dep = Self::departure(scorer, step, k);
-                let tail = self.tail(j, k);
-                let Some(lb) = scorer.cost_lower_bound(&dep, &tail) else {
+                let Some((u, dep, tail)) = self.optimistic(scorer, step, j, k) else {
                     continue; // surely infeasible
                 };
-                let lb = if lb.is_nan() { f64::NEG_INFINITY } else { lb };
-                let replaced = step.base.legs[k..].iter().fold(0.0, |a, l| a + l.cost);
-                // c = R_j + (replaced legs) − (new legs) ≤ u; the margin
-                // covers rounding in `marginal`.
-                let margin = 1e-9
-                    * (1.0
-                        + r.abs()
-                        + replaced.abs()
-                        + lb.abs()
-                        + step.base_rewards.abs()
-                        + base_cost);
-                let u = r + replaced - lb + margin;
                 if !self.winnable(j, u.min(step.cap)) {
                     continue;
                 }
@@ -557,7 +569,8 @@ impl CbbaAgent {
     /// unassigned is the allocation's to explain only if a survivor with
     /// room could have taken it (a greedy auction fills bundles in bid
     /// order, so a task no survivor can still fit in is not a fault).
-    /// Plans the insertions as bundle building would (cache hits there).
+    /// Plans only the insertions whose optimistic score is positive, as
+    /// bundle building does (mostly cache hits).
     pub fn declined(&self, scorer: &mut dyn Scorer, j: usize) -> Option<Declined> {
         if j >= self.n_tasks()
             || self.z[j].is_some()
@@ -569,21 +582,28 @@ impl CbbaAgent {
         let Some(step) = self.step(scorer, f64::INFINITY) else {
             return Some(Declined::NoFeasibleInsertion);
         };
-        let mut best = f64::NEG_INFINITY;
+        // Whether some insertion may be feasible; only those whose bound is
+        // positive are planned (bundle building pruned the same way).
+        let mut maybe = false;
         for k in 0..=self.path.len() {
-            let dep = Self::departure(scorer, &step, k);
-            let t = scorer.evaluate_from(&dep, &self.tail(j, k));
-            if t.feasible {
-                best = best.max(self.marginal(&step, j, k, &t));
+            let Some((u, dep, tail)) = self.optimistic(scorer, &step, j, k) else {
+                continue;
+            };
+            maybe = true;
+            if u <= 0.0 {
+                continue;
+            }
+            let t = scorer.evaluate_from(&dep, &tail);
+            if t.feasible && self.marginal(&step, j, k, &t) > 0.0 {
+                return None;
             }
         }
-        if best == f64::NEG_INFINITY {
-            Some(Declined::NoFeasibleInsertion)
-        } else if best <= 0.0 {
-            Some(Declined::NoPositiveScore)
+        // Unplanned insertions may be feasible: the weaker reason.
+        Some(if maybe {
+            Declined::NoPositiveScore
         } else {
-            None
-        }
+            Declined::NoFeasibleInsertion
+        })
     }
 
     fn rewards_of(&self, path: &[usize]) -> f64 {

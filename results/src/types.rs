@@ -235,7 +235,7 @@ pub struct DeclinedTask {
 pub enum DeclineReason {
     /// Every insertion into its path is infeasible.
     NoFeasibleInsertion,
-    /// Some insertion is feasible, none adds to its score.
+    /// No insertion adds to its score (some may be feasible).
     NoPositiveScore,
 }
 
