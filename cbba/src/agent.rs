@@ -582,20 +582,24 @@ impl CbbaAgent {
         let Some(step) = self.step(scorer, f64::INFINITY) else {
             return Some(Declined::NoFeasibleInsertion);
         };
-        // Whether some insertion may be feasible; only those whose bound is
-        // positive are planned (bundle building pruned the same way).
+        // Whether some insertion is, or may be, feasible: only those whose
+        // bound is positive are planned (bundle building prunes the same
+        // way), so the others' feasibility stays unknown.
         let mut maybe = false;
         for k in 0..=self.path.len() {
             let Some((u, dep, tail)) = self.optimistic(scorer, &step, j, k) else {
-                continue;
+                continue; // surely infeasible
             };
-            maybe = true;
             if u <= 0.0 {
+                maybe = true;
                 continue;
             }
             let t = scorer.evaluate_from(&dep, &tail);
-            if t.feasible && self.marginal(&step, j, k, &t) > 0.0 {
-                return None;
+            if t.feasible {
+                if self.marginal(&step, j, k, &t) > 0.0 {
+                    return None;
+                }
+                maybe = true;
             }
         }
         // Unplanned insertions may be feasible: the weaker reason.

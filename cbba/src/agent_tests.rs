@@ -209,6 +209,26 @@ fn an_agent_with_room_says_why_it_declines_a_task() {
     let mut full = agent(0, 1, &tasks, 1, false);
     full.build_bundle(&mut sc);
     assert_eq!(full.declined(&mut sc, 0), None);
+    // Without a cost bound every insertion is planned: "late" is then
+    // proven infeasible, not merely unprofitable.
+    struct NoBound(StraightLineScorer);
+    impl Scorer for NoBound {
+        fn start(&self) -> Departure {
+            self.0.start()
+        }
+        fn n_tasks(&self) -> usize {
+            self.0.n_tasks()
+        }
+        fn leg(&mut self, from: &Departure, task: usize) -> Option<crate::Leg> {
+            self.0.leg(from, task)
+        }
+        fn stats(&self) -> crate::ScorerStats {
+            self.0.stats()
+        }
+    }
+    let mut nb = NoBound(sc);
+    assert_eq!(a.declined(&mut nb, 0), Some(Declined::NoFeasibleInsertion));
+    assert_eq!(a.declined(&mut nb, 2), Some(Declined::NoPositiveScore));
 }
 
 #[test]

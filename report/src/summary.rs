@@ -845,20 +845,19 @@ fn topology_cut(
     if killed.is_empty() || survivors.len() < 2 {
         return None;
     }
-    let mut part: Vec<Option<usize>> = vec![None; scenario.agents.len()];
+    let mut placed = vec![false; scenario.agents.len()];
     let mut parts: Vec<Vec<usize>> = Vec::new();
     for &s in survivors {
-        if part[s].is_some() {
+        if placed[s] {
             continue;
         }
-        let (k, mut todo) = (parts.len(), vec![s]);
-        part[s] = Some(k);
-        let mut members = Vec::new();
+        placed[s] = true;
+        let (mut todo, mut members) = (vec![s], Vec::new());
         while let Some(a) = todo.pop() {
             members.push(a);
             for &b in survivors {
-                if part[b].is_none() && scenario.linked(a, b) {
-                    part[b] = Some(k);
+                if !placed[b] && scenario.linked(a, b) {
+                    placed[b] = true;
                     todo.push(b);
                 }
             }
