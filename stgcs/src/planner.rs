@@ -134,8 +134,20 @@ pub struct CapAttempt {
 const EPS: f64 = 1e-6;
 
 /// Relative gap between the rounded cost and the relaxation bound above
-/// which rounding gets one more round with a larger budget.
-const ROUNDING_GAP: f64 = 0.02;
+/// which rounding gets one more round with a larger budget (and, where
+/// that helped, the second opinion). 1 % for the reduced programs since
+/// 18 Dec, the tolerance the oracle tests allow: at 2 % a leg whose
+/// rounding landed 1.75 % above its bound was not retried, and more paths
+/// found 0.6 % above the oracle instead of 1.3 % (random worlds: 3 of 8
+/// legs above the oracle by > 1 % fixed). On the benchmark's 279 legs no
+/// cost rose, 6 fell, city-10x30 took 7.6 % and city-20x60 1.9 % longer in
+/// all. The baselines keep 2 %, the rule they were measured with.
+fn rounding_gap(f: gcs::Formulation) -> f64 {
+    match f {
+        gcs::Formulation::Reduced => 0.01,
+        _ => 0.02,
+    }
+}
 
 /// A solution at most this much (relative) above the cost cap ends the cap
 /// loop: a wider graph could add only trajectories dearer than the cap.
@@ -375,7 +387,7 @@ impl Planner {
                     });
                 }
                 Some((mut prob, map)) => {
-                    // No path, or a gap above 2 %: more rounding from the same
+                    // No path, or a gap above `rounding_gap`: more rounding from the same
                     // relaxation (5x the paths and 10x the walks, then, only
                     // while no path is found, 20x and 50x). The exported
                     // problem records the budget that was used.
@@ -390,8 +402,12 @@ impl Planner {
                             o.rounding_trials.saturating_mul(50),
                         ),
                     ];
-                    let (mut r, stats) =
-                        gcs::solve_formulated(&prob, &escalate, ROUNDING_GAP, st.formulation);
+                    let (mut r, stats) = gcs::solve_formulated(
+                        &prob,
+                        &escalate,
+                        rounding_gap(st.formulation),
+                        st.formulation,
+                    );
                     prob.options.rounding_paths = stats.budget.0;
                     prob.options.rounding_trials = stats.budget.1;
                     leg.attempts.push(CapAttempt {

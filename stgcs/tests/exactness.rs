@@ -314,6 +314,14 @@ fn random_worlds_planner_at_most_the_oracle_e() {
     run(20, 12, 10);
 }
 
+/// A 26 s wait for a moving target over 114 sets: rounding landed 1.75 %
+/// above the bound and 1.34 % above the oracle, and was not retried while
+/// the escalation gap was 2 % (before 18 Dec).
+#[test]
+fn random_worlds_planner_at_most_the_oracle_f() {
+    run(45, 12, 10);
+}
+
 /// The exact optimum of a small problem: every path's restriction.
 fn optimum(p: &stgcs::GcsProblem, max_len: usize) -> f64 {
     common::all_paths(p, max_len)
