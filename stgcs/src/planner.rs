@@ -574,7 +574,7 @@ impl Planner {
                     break;
                 }
             }
-            if !self.graph.segment_free(s0, from.time, s1, t1) {
+            if !self.graph.world.segment_free(s0, from.time, s1, t1) {
                 continue;
             }
             let mut leg = self.plan_with_problem(&later, to);
