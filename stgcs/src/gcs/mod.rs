@@ -152,6 +152,14 @@ impl Formulation {
         }
     }
 
+    /// Solver tolerances of the restrictions.
+    fn restriction_tolerances(self) -> Tolerances {
+        match self {
+            Formulation::Reduced => RESTRICT_TOL_REDUCED,
+            _ => RESTRICT_TOL,
+        }
+    }
+
     /// Whether candidate paths are bounded over all pairs of their
     /// junctions (see `rounding::path_bound`; the reduced form, since 17
     /// Dec) or over consecutive ones only (the baselines, as they were).
@@ -497,20 +505,39 @@ const BOUND_SLACK: f64 = 1e-5;
 /// the baseline 0.9991-0.9995 at either accuracy). The bound's margin
 /// stays ten times the gap tolerance. Feasibility to 1e-7: with one flow
 /// variable per set, 1e-6 let a random leg's bound come out 1.2e-5
-/// relative above its (straight-line, optimal) cost; 1e-7 costs no
-/// measurable time on exp1.
+/// relative above its (straight-line, optimal) cost.
+///
+/// No iterative refinement, and feasibility to 1e-8 (18 Dec): refinement
+/// was 20-25 % of the relaxation's time, at the same 23 iterations on
+/// exp1 North. Without it, at 1e-7, one random leg's bound came out 1.3e-5
+/// relative above its optimal cost (past the margin); at 1e-8 (one more
+/// iteration on North) the oracle seeds 1-50 have fewer bounds within
+/// 1e-5 of their costs than before (80 against 206), and their legs
+/// round as well or better.
 const RELAX_TOL_REDUCED: Tolerances = Tolerances {
     gap: 1e-6,
-    feas: 1e-7,
+    feas: 1e-8,
+    refine: false,
 };
 
 const RELAX_TOL: Tolerances = Tolerances {
     gap: 1e-7,
     feas: 1e-8,
+    refine: true,
 };
 const RESTRICT_TOL: Tolerances = Tolerances {
     gap: 1e-8,
     feas: 1e-8,
+    refine: true,
+};
+/// The reduced restrictions without refinement (18 Dec): ~10 % less
+/// rounding time, the same costs on the benchmark legs and the same legs
+/// on the oracle seeds 1-50. One restriction in ~400 of the random-legs
+/// test then stopped short of full accuracy; such a solve is repeated
+/// with refinement (see `Model::solve`).
+const RESTRICT_TOL_REDUCED: Tolerances = Tolerances {
+    refine: false,
+    ..RESTRICT_TOL
 };
 
 /// (cost, control points) of a restriction net, or None.
@@ -522,7 +549,7 @@ fn restrict(
 ) -> Option<(f64, Vec<Vec<[f64; 4]>>)> {
     let params = p.params();
     let built = build_restriction(net, &p.program_params(f));
-    let sol = built.model.solve(RESTRICT_TOL);
+    let sol = built.model.solve(f.restriction_tolerances());
     *iters += sol.iterations;
     if sol.outcome != Outcome::Solved {
         return None;

@@ -102,6 +102,10 @@ pub(crate) struct Model {
 pub(crate) struct Tolerances {
     pub gap: f64,
     pub feas: f64,
+    /// Iterative refinement of each KKT solve (at most 3 steps to 1e-10).
+    /// It buys accuracy per step, not a different termination test: the
+    /// solver stops on the same residual and gap checks either way.
+    pub refine: bool,
 }
 
 impl Model {
@@ -148,7 +152,25 @@ impl Model {
         }
     }
 
+    /// Solves the model; a solve without refinement that ends short of
+    /// full accuracy (or fails) is repeated with it, and the iterations of
+    /// both are counted.
     pub fn solve(&self, tol: Tolerances) -> Solution {
+        let sol = self.solve_once(tol);
+        if tol.refine || matches!(sol.outcome, Outcome::Solved | Outcome::Infeasible) {
+            return sol;
+        }
+        let again = self.solve_once(Tolerances {
+            refine: true,
+            ..tol
+        });
+        Solution {
+            iterations: sol.iterations + again.iterations,
+            ..again
+        }
+    }
+
+    fn solve_once(&self, tol: Tolerances) -> Solution {
         let size = self.size();
         let m = size.zero_rows + size.nonneg_rows + size.soc_rows;
         let mut ri = Vec::with_capacity(size.nonzeros);
@@ -196,6 +218,7 @@ impl Model {
             .max_threads(1)
             // Refinement to 1e-10 in at most 3 steps: the default 1e-13 / 10
             // steps spent a quarter of the time for identical results.
+            .iterative_refinement_enable(tol.refine)
             .iterative_refinement_max_iter(3)
             .iterative_refinement_reltol(1e-10)
             .iterative_refinement_abstol(1e-10)
