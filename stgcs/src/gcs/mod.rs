@@ -168,12 +168,15 @@ impl Formulation {
     }
 
     /// Restriction solves one repair may spend: degree-1 restrictions
-    /// cost a third, so the reduced form affords twice as many (on
-    /// paper-exp1 North the move that reaches the baseline's path was the
-    /// 30th).
+    /// cost a third, so the reduced form affords more (on paper-exp1 North
+    /// the move that reaches the baseline's path was the 30th). Three
+    /// times since 18 Dec (twice before), paid for by solves without
+    /// refinement: benchmark legs worse than the baseline by > 0.1 %
+    /// 9 -> 7, oracle seeds 1-50 legs above the oracle 11 -> 10, total
+    /// time within this machine's noise.
     fn repair_budget(self) -> usize {
         match self {
-            Formulation::Reduced => 2 * REPAIR_BUDGET,
+            Formulation::Reduced => 3 * REPAIR_BUDGET,
             _ => REPAIR_BUDGET,
         }
     }
