@@ -765,9 +765,12 @@ fn repair(
             }
         }
         // Cheapest bound first: once a bound cannot beat the best, none can.
+        // A candidate is marked seen when it is solved or ruled out by its
+        // bound, not when the budget runs out before it: a later round may
+        // still reach it.
         let mut ranked: Vec<(f64, Vec<usize>)> = cands
             .into_iter()
-            .filter(|c| seen.insert(c.clone()))
+            .filter(|c| !seen.contains(c))
             .map(|c| {
                 let b = rounding::path_bound(fg, &c, w.w_time, w.w_dist, f.all_pair_bounds());
                 (b.unwrap_or(f64::INFINITY), c)
@@ -778,6 +781,9 @@ fn repair(
         for (bound, c) in ranked {
             if spent >= f.repair_budget() {
                 return spent;
+            }
+            if !seen.insert(c.clone()) {
+                continue; // a duplicate move of this batch
             }
             if bound >= best.0 {
                 st.bound_skips += 1;
