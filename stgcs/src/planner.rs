@@ -388,8 +388,9 @@ impl Planner {
                 }
                 Some((mut prob, map)) => {
                     // No path, or a gap above `rounding_gap`: more rounding from the same
-                    // relaxation (5x the paths and 10x the walks, then, only
-                    // while no path is found, 20x and 50x). The exported
+                    // relaxation (5x the paths and 10x the walks, then, while
+                    // no path is found or the last round found a cheaper one
+                    // and the gap is still wide, 20x and 50x). The exported
                     // problem records the budget that was used.
                     let o = &prob.options;
                     let escalate = [

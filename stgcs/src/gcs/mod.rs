@@ -816,8 +816,10 @@ pub fn solve_with_stats(p: &GcsProblem) -> (GcsResult, SolveStats) {
 /// [`solve_with_stats`] that rounds again from the same relaxation (it is
 /// not solved twice) with the budgets of `escalate` in turn, as (total
 /// distinct paths, total walks): while rounding has found no feasible path,
-/// and once when the best path is more than `escalate_gap` (relative) above
-/// the relaxation bound. `SolveStats::budget` is the budget last used.
+/// and while the best path is more than `escalate_gap` (relative) above
+/// the relaxation bound, once, then (with [`Formulation::Reduced`]) again
+/// as long as the last round found a cheaper path. `SolveStats::budget` is
+/// the budget last used.
 pub fn solve_escalating(
     p: &GcsProblem,
     escalate: &[(u32, u32)],
@@ -1062,10 +1064,19 @@ fn solve_net(
         st.budget = budget;
         st.round_costs
             .push(best.as_ref().map_or(f64::INFINITY, |b| b.0));
-        // No path earns every round; a gap above `escalate_gap` one round.
+        // No path earns every round; a gap above `escalate_gap` the first
+        // round, and each further one while the last round found a cheaper
+        // path: where more paths found nothing, the gap is the
+        // relaxation's (18 Dec: 4 of the benchmark's 297 legs took a
+        // third round, all got 0.2-1.8 % cheaper, two of them from above
+        // the baseline's cost to it or below). The baselines escalate as
+        // they did: past the first round only while no path is found.
+        let n = st.round_costs.len();
+        let helped = round == 0
+            || (f == Formulation::Reduced && st.round_costs[n - 1] < st.round_costs[n - 2]);
         let good = best
             .as_ref()
-            .is_some_and(|b| round > 0 || !wide_gap(b.0, r.lower_bound, escalate_gap));
+            .is_some_and(|b| !helped || !wide_gap(b.0, r.lower_bound, escalate_gap));
         if good || round == escalate.len() {
             break;
         }
