@@ -130,7 +130,8 @@ pub enum Formulation {
     /// not the full-order ones, so rounding picks other paths: on the
     /// benchmark legs the costs are 0.05-0.09 % lower on average, a few
     /// legs dearer, more cheaper (figures in docs/planner.md). Repair gets
-    /// twice the restriction solves, which still cost less in this form.
+    /// three times the restriction solves, which still cost less in this
+    /// form, and escalation continues while it pays.
     #[default]
     Reduced,
     /// Restrictions of degree 1, the relaxation full-order: the default
@@ -164,6 +165,13 @@ impl Formulation {
     /// junctions (see `rounding::path_bound`; the reduced form, since 17
     /// Dec) or over consecutive ones only (the baselines, as they were).
     fn all_pair_bounds(self) -> bool {
+        self == Formulation::Reduced
+    }
+
+    /// Whether rounding escalates past its first extra round while the
+    /// last round found a cheaper path (see `solve_net`); the baselines
+    /// go on only while no path is found, as they did.
+    fn escalates_while_it_pays(self) -> bool {
         self == Formulation::Reduced
     }
 
@@ -1069,11 +1077,10 @@ fn solve_net(
         // path: where more paths found nothing, the gap is the
         // relaxation's (18 Dec: 4 of the benchmark's 297 legs took a
         // third round, all got 0.2-1.8 % cheaper, two of them from above
-        // the baseline's cost to it or below). The baselines escalate as
-        // they did: past the first round only while no path is found.
+        // the baseline's cost to it or below).
         let n = st.round_costs.len();
         let helped = round == 0
-            || (f == Formulation::Reduced && st.round_costs[n - 1] < st.round_costs[n - 2]);
+            || (f.escalates_while_it_pays() && st.round_costs[n - 1] < st.round_costs[n - 2]);
         let good = best
             .as_ref()
             .is_some_and(|b| !helped || !wide_gap(b.0, r.lower_bound, escalate_gap));
