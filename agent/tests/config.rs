@@ -54,7 +54,8 @@ fn scenario_file() -> PathBuf {
     // One file per call: tests run in parallel.
     static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
     let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let p = std::env::temp_dir().join(format!("agent-cfg-test-{}-{k}.toml", std::process::id()));
+    let p = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("agent-cfg-test-{}-{k}.toml", std::process::id()));
     std::fs::write(&p, SCENARIO).expect("write");
     p
 }
@@ -145,7 +146,8 @@ fn explicit_endpoints_and_errors() {
 fn with_keys_the_defaults_are_tls_endpoints_and_the_agents_certificate() {
     let file = scenario_file();
     let scenario = scenario::Scenario::load(&file).expect("scenario");
-    let dir = std::env::temp_dir().join(format!("agent-cfg-keys-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("agent-cfg-keys-{}", std::process::id()));
     agent::write_mission_keys(&scenario, &dir).expect("keys");
     let d = dir.display().to_string();
     let c = args(&["--id", "2", "--keys", &d])

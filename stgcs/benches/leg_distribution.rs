@@ -8,7 +8,16 @@
 //! (the facet splitting before 17 Dec) and the current planner (of two
 //! splitting rules the one with fewer sets), then their costs against the
 //! baseline leg by leg.
-//! Each leg is timed three times, its median kept (plans are checked
+//!
+//! Rounding is seeded (the mission seed), and on a weak relaxation which
+//! paths it samples is luck: the baseline's own costs move by more than
+//! 0.1 % on a third of the city legs when only its seed changes. So the
+//! costs of the baseline and the current planner are also compared over
+//! `SEEDS` rounding seeds (the mission seed and the next ones; untimed):
+//! per leg the median over the seeds, and how many legs the seed alone
+//! moves.
+//!
+//! Each timed leg runs three times, its median kept (plans are checked
 //! identical). `cargo bench -p stgcs --bench leg_distribution [-- /abs/WORLD.toml ...]`.
 //! Targets (issue 12): median <= 30 ms, p95 <= 200 ms, max <= 1 s.
 
@@ -19,9 +28,116 @@ use stgcs::{
     Departure, FacetOrder, Formulation, PlanStatus, Planner, PlannerSettings, Target, WorldGraph,
 };
 
+/// At most this many agents' starts per world (the first ones).
+const AGENTS: usize = 3;
+/// Timings per leg; the median is the leg's time.
+const REPEATS: usize = 3;
+/// Rounding seeds of the cost comparison (the mission seed first).
+const SEEDS: u64 = 5;
+
 fn pct(v: &[f64], q: f64) -> f64 {
     let i = ((v.len() as f64 - 1.0) * q).round() as usize;
     v[i]
+}
+
+fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    s[s.len() / 2]
+}
+
+/// One planned leg: its name, median time, sets, edges, cost, status.
+struct Leg {
+    name: String,
+    ms: f64,
+    sets: usize,
+    edges: usize,
+    cost: f64,
+    solved: bool,
+}
+
+/// Graphs by (agent radius, splitting rule), built once per world.
+type Graphs = Vec<(f64, FacetOrder, Arc<WorldGraph>)>;
+
+/// Every leg of the sample, planned `repeats` times each with rounding
+/// seed `seed` (None: the mission's).
+fn plan_legs(
+    sc: &scenario::Scenario,
+    graphs: &mut Graphs,
+    formulation: Formulation,
+    order: FacetOrder,
+    seed: Option<u64>,
+    repeats: usize,
+) -> Vec<Leg> {
+    let mut out = Vec::new();
+    for a in 0..sc.agents.len().min(AGENTS) {
+        let r = sc.agents[a].radius;
+        let g = match graphs.iter().find(|(gr, o, _)| *gr == r && *o == order) {
+            Some((_, _, g)) => g.clone(),
+            None => {
+                let g = Arc::new(WorldGraph::build_with(sc, r, order).unwrap());
+                graphs.push((r, order, g.clone()));
+                g
+            }
+        };
+        let mut settings = PlannerSettings::from_scenario(sc, a);
+        settings.formulation = formulation;
+        if let Some(s) = seed {
+            settings.seed = s;
+        }
+        let p = Planner::new(g, settings).unwrap();
+        let dep = Departure {
+            position: sc.agents[a].start,
+            time: 0.0,
+        };
+        // Legs from the start to every task, and in worlds of at most four
+        // tasks also between tasks (paper-exp1's East -> West), leaving a
+        // task where and when the first leg reached it.
+        let mut queries: Vec<(String, Departure, Target)> = sc
+            .tasks
+            .iter()
+            .map(|t| (t.name.clone(), dep, Target::from_task(t)))
+            .collect();
+        if sc.tasks.len() <= 4 {
+            for (i, ti) in sc.tasks.iter().enumerate() {
+                let Some(from) = p.departure_after(&dep, ti) else {
+                    continue;
+                };
+                for (j, tj) in sc.tasks.iter().enumerate() {
+                    if i != j {
+                        let name = format!("{} -> {}", ti.name, tj.name);
+                        queries.push((name, from, Target::from_task(tj)));
+                    }
+                }
+            }
+        }
+        for (name, dep, target) in queries {
+            // The plans are deterministic and the time is the median: on
+            // this shared machine single timings moved by 10-25 %.
+            let mut runs = Vec::with_capacity(repeats);
+            let mut legs = Vec::with_capacity(repeats);
+            for _ in 0..repeats {
+                let t0 = Instant::now();
+                legs.push(p.plan_with_problem(&dep, &target));
+                runs.push(t0.elapsed().as_secs_f64() * 1e3);
+            }
+            let bits = |l: &stgcs::LegSolve| l.plan.cost.to_bits();
+            assert!(
+                legs.windows(2).all(|w| bits(&w[0]) == bits(&w[1])),
+                "{name}: not deterministic"
+            );
+            let leg = legs.swap_remove(0);
+            out.push(Leg {
+                name: format!("agent {a} -> {name}"),
+                ms: median(&runs),
+                sets: leg.plan.num_sets,
+                edges: leg.plan.num_edges,
+                cost: leg.plan.cost,
+                solved: leg.plan.status == PlanStatus::Solved,
+            });
+        }
+    }
+    out
 }
 
 fn main() {
@@ -42,109 +158,32 @@ fn main() {
     } else {
         args
     };
-    // At most this many agents' starts per world (the first ones).
-    const AGENTS: usize = 3;
-    // Timings per leg; the median is the leg's time.
-    const REPEATS: usize = 3;
+    let modes = [
+        (
+            "baseline (full-order programs)",
+            Formulation::FullOrder,
+            FacetOrder::TimeAltitudeLargest,
+        ),
+        (
+            "previous (current programs, altitude-first splitting)",
+            Formulation::Reduced,
+            FacetOrder::TimeAltitudeLargest,
+        ),
+        ("current", Formulation::Reduced, FacetOrder::default()),
+    ];
     for path in worlds {
         let sc = scenario::Scenario::load(&path).expect("scenario");
         let mut costs: Vec<Vec<(String, f64)>> = Vec::new();
-        let mut graphs: Vec<(f64, FacetOrder, Arc<WorldGraph>)> = Vec::new();
-        for (mode, formulation, order) in [
-            (
-                "baseline (full-order programs)",
-                Formulation::FullOrder,
-                FacetOrder::TimeAltitudeLargest,
-            ),
-            (
-                "previous (current programs, altitude-first splitting)",
-                Formulation::Reduced,
-                FacetOrder::TimeAltitudeLargest,
-            ),
-            ("current", Formulation::Reduced, FacetOrder::default()),
-        ] {
-            let mut times = Vec::new();
-            let mut rows = Vec::new();
-            let (mut sets, mut edges, mut solved) = (Vec::new(), Vec::new(), 0);
-            let mut cost = Vec::new();
-            for a in 0..sc.agents.len().min(AGENTS) {
-                let r = sc.agents[a].radius;
-                let g = match graphs.iter().find(|(gr, o, _)| *gr == r && *o == order) {
-                    Some((_, _, g)) => g.clone(),
-                    None => {
-                        let g = Arc::new(WorldGraph::build_with(&sc, r, order).unwrap());
-                        graphs.push((r, order, g.clone()));
-                        g
-                    }
-                };
-                let mut settings = PlannerSettings::from_scenario(&sc, a);
-                settings.formulation = formulation;
-                let p = Planner::new(g, settings).unwrap();
-                let dep = Departure {
-                    position: sc.agents[a].start,
-                    time: 0.0,
-                };
-                // Legs from the start to every task, and in worlds of at most
-                // four tasks also between tasks (paper-exp1's East -> West),
-                // leaving a task where and when the first leg reached it.
-                let mut queries: Vec<(String, Departure, Target)> = sc
-                    .tasks
-                    .iter()
-                    .map(|t| (t.name.clone(), dep, Target::from_task(t)))
-                    .collect();
-                if sc.tasks.len() <= 4 {
-                    for (i, ti) in sc.tasks.iter().enumerate() {
-                        let Some(from) = p.departure_after(&dep, ti) else {
-                            continue;
-                        };
-                        for (j, tj) in sc.tasks.iter().enumerate() {
-                            if i != j {
-                                let name = format!("{} -> {}", ti.name, tj.name);
-                                queries.push((name, from, Target::from_task(tj)));
-                            }
-                        }
-                    }
-                }
-                for (name, dep, target) in queries {
-                    // Each leg is planned REPEATS times (the plans are
-                    // deterministic) and its time is the median: on this
-                    // shared machine single timings moved by 10-25 %.
-                    let mut runs = Vec::with_capacity(REPEATS);
-                    let mut legs = Vec::with_capacity(REPEATS);
-                    for _ in 0..REPEATS {
-                        let t0 = Instant::now();
-                        legs.push(p.plan_with_problem(&dep, &target));
-                        runs.push(t0.elapsed().as_secs_f64() * 1e3);
-                    }
-                    let bits = |l: &stgcs::LegSolve| l.plan.cost.to_bits();
-                    assert!(
-                        legs.windows(2).all(|w| bits(&w[0]) == bits(&w[1])),
-                        "{name}: not deterministic"
-                    );
-                    let leg = legs.swap_remove(0);
-                    runs.sort_by(f64::total_cmp);
-                    let ms = runs[REPEATS / 2];
-                    times.push(ms);
-                    sets.push(leg.plan.num_sets);
-                    edges.push(leg.plan.num_edges);
-                    solved += (leg.plan.status == PlanStatus::Solved) as usize;
-                    cost.push((format!("agent {a} -> {name}"), leg.plan.cost));
-                    rows.push((
-                        ms,
-                        a,
-                        name,
-                        leg.plan.num_sets,
-                        leg.plan.num_edges,
-                        leg.plan.cost,
-                    ));
-                }
-            }
-            let mut s = times.clone();
+        let mut graphs: Graphs = Vec::new();
+        for (mode, formulation, order) in modes {
+            let legs = plan_legs(&sc, &mut graphs, formulation, order, None, REPEATS);
+            let mut s: Vec<f64> = legs.iter().map(|l| l.ms).collect();
             s.sort_by(f64::total_cmp);
-            let mut ns = sets.clone();
+            let mut ns: Vec<usize> = legs.iter().map(|l| l.sets).collect();
             ns.sort();
-            let mut ne = edges.clone();
+            let mut ne: Vec<usize> = legs.iter().map(|l| l.edges).collect();
             ne.sort();
+            let solved = legs.iter().filter(|l| l.solved).count();
             let g = &graphs.iter().find(|(_, o, _)| *o == order).unwrap().2;
             println!(
                 "{} [{mode}]: graph {} sets {} contacts (built {:.0} ms); {} legs, {} solved; leg ms median {:.1} p95 {:.1} max {:.1}; solved-graph sets median {} max {}, edges median {} max {}",
@@ -162,18 +201,98 @@ fn main() {
                 ne[ne.len() / 2],
                 ne[ne.len() - 1]
             );
-            rows.sort_by(|a, b| b.0.total_cmp(&a.0));
-            for (ms, a, t, ns, ne, c) in rows.iter().take(3) {
+            let mut slow: Vec<&Leg> = legs.iter().collect();
+            slow.sort_by(|a, b| b.ms.total_cmp(&a.ms));
+            for l in slow.iter().take(3) {
                 println!(
-                    "   slowest: agent {a} -> {t}: {ms:.0} ms, {ns} sets, {ne} edges, cost {c:.3}"
+                    "   slowest: {}: {:.0} ms, {} sets, {} edges, cost {:.3}",
+                    l.name, l.ms, l.sets, l.edges, l.cost
                 );
             }
-            costs.push(cost);
+            costs.push(legs.into_iter().map(|l| (l.name, l.cost)).collect());
         }
         // Costs against the baseline, leg by leg.
         for (mode, cost) in [("previous", &costs[1]), ("current", &costs[2])] {
             compare(mode, &costs[0], cost);
         }
+        over_seeds(&sc, &mut graphs, &modes[0], &modes[2], &costs[0], &costs[2]);
+    }
+}
+
+/// The baseline's and the current planner's costs over `SEEDS` rounding
+/// seeds: how many legs the seed alone moves by > 0.1 %, and the per-leg
+/// medians compared. `base0`, `cur0`: the mission seed's costs.
+fn over_seeds(
+    sc: &scenario::Scenario,
+    graphs: &mut Graphs,
+    base: &(&str, Formulation, FacetOrder),
+    cur: &(&str, Formulation, FacetOrder),
+    base0: &[(String, f64)],
+    cur0: &[(String, f64)],
+) {
+    let seeds: Vec<u64> = (1..SEEDS)
+        .map(|k| sc.mission.seed.wrapping_add(k))
+        .collect();
+    let costs =
+        |m: &(&str, Formulation, FacetOrder), first: &[(String, f64)], graphs: &mut Graphs| {
+            let mut per: Vec<Vec<f64>> = first.iter().map(|(_, c)| vec![*c]).collect();
+            for &s in &seeds {
+                let legs = plan_legs(sc, graphs, m.1, m.2, Some(s), 1);
+                for (v, l) in per.iter_mut().zip(legs) {
+                    v.push(l.cost);
+                }
+            }
+            per
+        };
+    let b = costs(base, base0, graphs);
+    let c = costs(cur, cur0, graphs);
+    let moved = |v: &[Vec<f64>]| {
+        v.iter()
+            .filter(|x| x.iter().all(|c| c.is_finite()))
+            .filter(|x| {
+                let (lo, hi) = x
+                    .iter()
+                    .fold((f64::INFINITY, 0.0f64), |(l, h), &c| (l.min(c), h.max(c)));
+                hi > 1.001 * lo
+            })
+            .count()
+    };
+    let pairs: Vec<(&str, &Vec<f64>, &Vec<f64>)> = base0
+        .iter()
+        .zip(b.iter().zip(&c))
+        .map(|((n, _), (x, y))| (n.as_str(), x, y))
+        .filter(|(_, x, y)| x.iter().chain(y.iter()).all(|c| c.is_finite()))
+        .collect();
+    let ratio = |x: &Vec<f64>, y: &Vec<f64>| median(y) / median(x);
+    let worse: Vec<_> = pairs
+        .iter()
+        .filter(|(_, x, y)| ratio(x, y) > 1.001)
+        .collect();
+    let better = pairs.iter().filter(|(_, x, y)| ratio(x, y) < 0.999).count();
+    let outside = pairs
+        .iter()
+        .filter(|(_, x, y)| median(y) > 1.001 * x.iter().cloned().fold(0.0, f64::max))
+        .count();
+    let gm = (pairs.iter().map(|(_, x, y)| ratio(x, y).ln()).sum::<f64>()
+        / pairs.len().max(1) as f64)
+        .exp();
+    println!(
+        "   cost over {SEEDS} rounding seeds ({} and the next {}): the seed alone moves {} baseline legs and {} current legs by > 0.1 %; per-leg median current/baseline: {} legs, {} worse and {better} better by > 0.1 %, geometric mean {gm:.5}; {outside} legs above the baseline's dearest seed",
+        sc.mission.seed,
+        SEEDS - 1,
+        moved(&b),
+        moved(&c),
+        pairs.len(),
+        worse.len(),
+    );
+    let show = |v: &Vec<f64>| {
+        v.iter()
+            .map(|c| format!("{c:.3}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    for (n, x, y) in worse {
+        println!("      {n}: baseline {}, current {}", show(x), show(y));
     }
 }
 

@@ -20,7 +20,8 @@ fn run(args: &[&str]) -> (i32, String, String) {
 
 #[test]
 fn plan_prints_the_result_and_exports_the_problem() {
-    let file = std::env::temp_dir().join(format!("stgcs-cli-{}.json", std::process::id()));
+    let file = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("stgcs-cli-{}.json", std::process::id()));
     let cfg = config("paper-exp2.toml");
     let (code, out, err) = run(&[
         "plan",

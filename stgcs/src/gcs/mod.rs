@@ -43,6 +43,8 @@ mod json;
 mod poly;
 mod rounding;
 mod socp;
+#[cfg(test)]
+mod tests;
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::time::Instant;
@@ -131,7 +133,8 @@ pub enum Formulation {
     /// benchmark legs the costs are 0.05-0.09 % lower on average, a few
     /// legs dearer, more cheaper (figures in docs/planner.md). Repair gets
     /// three times the restriction solves, which still cost less in this
-    /// form, and escalation continues while it pays.
+    /// form, and explores (swaps, one restart from a local optimum), and
+    /// escalation continues while it pays.
     #[default]
     Reduced,
     /// Restrictions of degree 1, the relaxation full-order: the default
@@ -187,6 +190,13 @@ impl Formulation {
             Formulation::Reduced => 3 * REPAIR_BUDGET,
             _ => REPAIR_BUDGET,
         }
+    }
+
+    /// Whether repair also swaps one set for another between the same
+    /// neighbours and, at a local optimum, restarts once from its cheapest
+    /// neighbour (see [`repair`]); the baselines repair as they did.
+    fn repair_explores(self) -> bool {
+        self == Formulation::Reduced
     }
 }
 
@@ -664,6 +674,9 @@ pub struct SolveStats {
     pub restriction_iterations: u32,
     /// Restriction solves spent by the local repair of the best path.
     pub repair_solves: usize,
+    /// Times repair left a local optimum for its cheapest, dearer
+    /// neighbour (the reduced form's iterated local search).
+    pub repair_kicks: usize,
     /// Candidate paths (rounded or repair) not solved: their cheap lower
     /// bound could not beat the best cost found, or they cannot be flown
     /// in time.
@@ -693,18 +706,44 @@ fn solve_local(
 /// [`Formulation::repair_budget`]).
 const REPAIR_BUDGET: usize = 24;
 
+/// Restriction solves the search may spend after its kick (see [`repair`]):
+/// the hand-made ladder of the tests needs 2; on the benchmark cities 6 and
+/// the whole remaining budget gave the same costs over five rounding seeds
+/// but for one leg (0.1 %) and the same oracle sweeps, with 7 % fewer
+/// restriction iterations on city-20x60.
+const KICK_BUDGET: usize = 6;
+
+/// No kick for a path within this (relative) of the relaxation's bound: it
+/// is that close to optimal already, and on a tight leg every neighbour is
+/// ruled out by its bound, so a kick would only buy solves.
+const KICK_GAP: f64 = 1e-3;
+
 /// Local repair of the best rounded path: rounding walks follow the largest
 /// flows and can skip a thin set that the optimum crosses, or keep one it
 /// does not need. Each neighbour path (a common successor of two
-/// consecutive sets inserted between them, or a set dropped where its
-/// neighbours are joined directly) is re-solved exactly; the best
-/// improvement is taken until none is left or the budget is spent.
-/// Returns the number of restriction solves spent.
+/// consecutive sets inserted between them, a set dropped where its
+/// neighbours are joined directly, a shortcut, and with
+/// [`Formulation::repair_explores`] a set swapped for another between the
+/// same neighbours) is re-solved exactly; the best improvement is taken
+/// until none is left or the budget is spent.
+///
+/// With `repair_explores`, a local optimum is left once (an iterated local
+/// search with one kick): the search goes on from the cheapest neighbour,
+/// a dearer path, for at most [`KICK_BUDGET`] more solves, and keeps the
+/// best path found throughout.
+/// Where two segments must change together and each change alone costs
+/// more, no improving move exists; the dearer neighbour is often one of the
+/// two changes; not where `bound` (the relaxation's) shows the best path
+/// within [`KICK_GAP`] of optimal. Spends at most `budget` restriction
+/// solves and returns how many it spent.
+#[allow(clippy::too_many_arguments)]
 fn repair(
     p: &GcsProblem,
     net: &Net,
     fg: &rounding::FlowGraph,
     f: Formulation,
+    budget: usize,
+    bound: f64,
     best: &mut (f64, Vec<usize>, Curves),
     seen: &mut BTreeSet<Vec<usize>>,
     st: &mut SolveStats,
@@ -717,10 +756,36 @@ fn repair(
     }
     let targets: BTreeSet<usize> = net.targets.iter().map(|(v, _)| *v).collect();
     let mut spent = 0;
+    let mut kicks = usize::from(f.repair_explores());
+    // Solves spent when the kick was taken: the kicked search gets
+    // KICK_BUDGET more.
+    let mut kicked_at: Option<usize> = None;
+    // Where the local search stands: the best path, or after a kick a
+    // dearer neighbour of a local optimum.
+    let mut cur = best.clone();
     loop {
-        let path = best.1.clone();
+        let path = cur.1.clone();
         let mut cands: Vec<Vec<usize>> = Vec::new();
         for k in 0..path.len() {
+            // Swap path[k] for a set between the same neighbours (another
+            // time slice or layer of the same street).
+            if f.repair_explores() {
+                let before: Vec<usize> = match k.checked_sub(1) {
+                    Some(j) => adj[path[j]].iter().copied().collect(),
+                    None => net.sources.clone(),
+                };
+                for v in before {
+                    let fits = match path.get(k + 1) {
+                        Some(&w) => adj[v].contains(&w),
+                        None => targets.contains(&v),
+                    };
+                    if fits && !path.contains(&v) {
+                        let mut c = path.clone();
+                        c[k] = v;
+                        cands.push(c);
+                    }
+                }
+            }
             // Insert v between path[k] and path[k + 1] (or after the last set).
             for &v in &adj[path[k]] {
                 if path.contains(&v) {
@@ -786,27 +851,65 @@ fn repair(
             .collect();
         ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
         let mut improved = false;
+        // Where a kick may go: the cheapest solved neighbour that did not
+        // improve, and those whose bound ruled them out.
+        let mut dearer: Option<(f64, Vec<usize>, Curves)> = None;
+        let mut above: Vec<(f64, Vec<usize>)> = Vec::new();
         for (bound, c) in ranked {
-            if spent >= f.repair_budget() {
+            if spent >= budget || kicked_at.is_some_and(|k| spent >= k + KICK_BUDGET) {
                 return spent;
             }
             if !seen.insert(c.clone()) {
                 continue; // a duplicate move of this batch
             }
-            if bound >= best.0 {
+            if bound >= cur.0 {
                 st.bound_skips += 1;
+                if bound.is_finite() {
+                    above.push((bound, c));
+                }
                 continue;
             }
             spent += 1;
             if let Some((cost, pts)) = solve_local(p, net, &c, f, &mut st.restriction_iterations) {
-                if cost < best.0 * (1.0 - 1e-9) {
-                    *best = (cost, c, pts);
+                if cost < cur.0 * (1.0 - 1e-9) {
+                    if cost < best.0 * (1.0 - 1e-9) {
+                        *best = (cost, c.clone(), pts.clone());
+                    }
+                    cur = (cost, c, pts);
                     improved = true;
+                } else if dearer.as_ref().is_none_or(|d| cost < d.0) {
+                    dearer = Some((cost, c, pts));
                 }
             }
         }
         if !improved {
-            return spent;
+            if kicks == 0 || !wide_gap(best.0, bound, KICK_GAP) && bound.is_finite() {
+                return spent;
+            }
+            kicks -= 1;
+            // The cheapest neighbour: the ruled-out ones are solved, cheapest
+            // bound first, while one could beat the cheapest found.
+            for (bound, c) in above {
+                if dearer.as_ref().is_some_and(|d| d.0 <= bound) || spent >= budget {
+                    break;
+                }
+                spent += 1;
+                if let Some((cost, pts)) =
+                    solve_local(p, net, &c, f, &mut st.restriction_iterations)
+                {
+                    if dearer.as_ref().is_none_or(|d| cost < d.0) {
+                        dearer = Some((cost, c, pts));
+                    }
+                }
+            }
+            match dearer {
+                Some(d) => {
+                    kicked_at = Some(spent);
+                    st.repair_kicks += 1;
+                    cur = d;
+                }
+                None => return spent,
+            }
         }
     }
 }
@@ -911,6 +1014,7 @@ pub fn solve_formulated(
         st.paths += st2.paths;
         st.restriction_iterations += st2.restriction_iterations;
         st.repair_solves += st2.repair_solves;
+        st.repair_kicks += st2.repair_kicks;
         st.bound_skips += st2.bound_skips;
         st.round_costs.extend(&st2.round_costs);
         let lb = r.lower_bound.max(r2.lower_bound);
@@ -1067,7 +1171,17 @@ fn solve_net(
         }
         solved = paths.len();
         if let Some(b) = best.as_mut() {
-            st.repair_solves += repair(p, net, &fg, f, b, seen, &mut st);
+            st.repair_solves += repair(
+                p,
+                net,
+                &fg,
+                f,
+                f.repair_budget(),
+                r.lower_bound,
+                b,
+                seen,
+                &mut st,
+            );
         }
         st.budget = budget;
         st.round_costs
