@@ -481,7 +481,12 @@ pub fn summarize(
             )),
             Outcome::Split => {
                 let u = result.map(|r| r.unreachable.clone()).unwrap_or_default();
-                if u.iter().all(|k| info.killed.contains(k)) {
+                if u.is_empty() {
+                    // Nobody unreachable: it split because it was away (a
+                    // suspended process that heard no peer after gave up
+                    // its tasks). Not "split from killed agents": that
+                    // would be vacuously true and hide it.
+                } else if u.iter().all(|k| info.killed.contains(k)) {
                     // A killed peer whose token went while it was (nearly)
                     // unheard looks like a partition from inside; finishing
                     // without it is right.
@@ -491,11 +496,20 @@ pub fn summarize(
                 } else {
                     problems.push(format!("{label}: finished split, agents {u:?} unreachable"))
                 }
-                if result.is_some_and(|r| r.released_after_stall) {
-                    notes.push(format!(
+                let stall = result.filter(|r| r.released_after_stall).map(|r| {
+                    format!(
                         "{label}: was suspended for {:.1} s and heard no peer after: it gave up its tasks",
-                        result.map_or(0.0, |r| r.longest_stall_s)
-                    ));
+                        r.longest_stall_s
+                    )
+                });
+                match stall {
+                    // Its own line is the problem when nothing else names it.
+                    Some(line) if u.is_empty() => problems.push(line),
+                    Some(line) => notes.push(line),
+                    None if u.is_empty() => {
+                        problems.push(format!("{label}: finished split, no peer unreachable"))
+                    }
+                    None => {}
                 }
             }
             Outcome::DuplicateId | Outcome::WrongMission => {

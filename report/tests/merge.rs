@@ -562,6 +562,36 @@ fn timeout_and_split_fail_the_run() {
 }
 
 #[test]
+fn a_split_with_nobody_unreachable_is_a_problem_that_names_the_agent() {
+    // A process suspended past the lease comes back, hears no peer and
+    // gives up its tasks: status split, nobody unreachable. Before 18 Dec
+    // the report took "every unreachable agent was killed" as vacuously
+    // true and only noted it, so the run read ok.
+    let s = scenario();
+    let mut rs = good(&s);
+    rs[2].status = AgentStatus::Split;
+    rs[2].unreachable = vec![];
+    rs[2].released_after_stall = true;
+    rs[2].longest_stall_s = 12.3;
+    let sum = summarize(&s, &loaded(rs.clone()), &RunInfo::default());
+    assert!(!sum.ok);
+    assert!(
+        sum.problems.iter().any(|p| p.starts_with("agent 2 ")
+            && p.contains("suspended for 12.3 s")
+            && p.contains("gave up its tasks")),
+        "{:?}",
+        sum.problems
+    );
+    assert!(!sum.notes.iter().any(|n| n.contains("which were killed")));
+    rs[2].released_after_stall = false;
+    let sum = summarize(&s, &loaded(rs), &RunInfo::default());
+    assert!(sum
+        .problems
+        .iter()
+        .any(|p| p.starts_with("agent 2 ") && p.contains("finished split")));
+}
+
+#[test]
 fn split_from_a_killed_agent_only_is_finished() {
     let s = scenario();
     let w = [Some(0), Some(1), Some(0)];

@@ -11,11 +11,11 @@
 //!
 //! Rounding is seeded (the mission seed), and on a weak relaxation which
 //! paths it samples is luck: the baseline's own costs move by more than
-//! 0.1 % on a third of the city legs when only its seed changes. So the
-//! costs of the baseline and the current planner are also compared over
-//! `SEEDS` rounding seeds (the mission seed and the next ones; untimed):
-//! per leg the median over the seeds, and how many legs the seed alone
-//! moves.
+//! 0.1 % on a quarter to a third of the city legs when only its seed
+//! changes. So the costs of the baseline and the current planner are also
+//! compared over `SEEDS` rounding seeds (the mission seed and the next
+//! ones; untimed): per leg the median over the seeds, and how many legs
+//! the seed alone moves.
 //!
 //! Each timed leg runs three times, its median kept (plans are checked
 //! identical). `cargo bench -p stgcs --bench leg_distribution [-- /abs/WORLD.toml ...]`.

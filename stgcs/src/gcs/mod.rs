@@ -730,12 +730,14 @@ const KICK_GAP: f64 = 1e-3;
 /// With `repair_explores`, a local optimum is left once (an iterated local
 /// search with one kick): the search goes on from the cheapest neighbour,
 /// a dearer path, for at most [`KICK_BUDGET`] more solves, and keeps the
-/// best path found throughout.
-/// Where two segments must change together and each change alone costs
-/// more, no improving move exists; the dearer neighbour is often one of the
-/// two changes; not where `bound` (the relaxation's) shows the best path
-/// within [`KICK_GAP`] of optimal. Spends at most `budget` restriction
-/// solves and returns how many it spent.
+/// best path found throughout. Where two segments must change together
+/// and each change alone costs more, no improving move exists; the dearer
+/// neighbour is often one of the two changes. No kick where
+/// `lower_bound` (the relaxation's) shows the best path within
+/// [`KICK_GAP`] of optimal.
+///
+/// Spends at most `budget` restriction solves and returns how many it
+/// spent.
 #[allow(clippy::too_many_arguments)]
 fn repair(
     p: &GcsProblem,
@@ -743,7 +745,7 @@ fn repair(
     fg: &rounding::FlowGraph,
     f: Formulation,
     budget: usize,
-    bound: f64,
+    lower_bound: f64,
     best: &mut (f64, Vec<usize>, Curves),
     seen: &mut BTreeSet<Vec<usize>>,
     st: &mut SolveStats,
@@ -883,7 +885,8 @@ fn repair(
             }
         }
         if !improved {
-            if kicks == 0 || !wide_gap(best.0, bound, KICK_GAP) && bound.is_finite() {
+            let near = lower_bound.is_finite() && !wide_gap(best.0, lower_bound, KICK_GAP);
+            if kicks == 0 || near {
                 return spent;
             }
             kicks -= 1;
