@@ -14,8 +14,9 @@
 //! 0.1 % on a quarter to a third of the city legs when only its seed
 //! changes. So the costs of the baseline and the current planner are also
 //! compared over `SEEDS` rounding seeds (the mission seed and the next
-//! ones; untimed): per leg the median over the seeds, and how many legs
-//! the seed alone moves.
+//! ones; untimed): per leg the median over the seeds, how many legs the
+//! seed alone moves, and for the legs dearer at the mission seed their
+//! costs at every seed.
 //!
 //! Each timed leg runs three times, its median kept (plans are checked
 //! identical). `cargo bench -p stgcs --bench leg_distribution [-- /abs/WORLD.toml ...]`.
@@ -292,6 +293,24 @@ fn over_seeds(
             .join(" ")
     };
     for (n, x, y) in worse {
+        println!("      {n}: baseline {}, current {}", show(x), show(y));
+    }
+    // The legs dearer at the mission seed, at every seed: whether a leg is
+    // dearer at one seed depends on the baseline's draw there too, so also
+    // how often that draw was the baseline's cheapest.
+    let dearer: Vec<_> = pairs
+        .iter()
+        .filter(|(_, x, y)| y[0] > 1.001 * x[0])
+        .collect();
+    let luck = dearer
+        .iter()
+        .filter(|(_, x, _)| x.iter().all(|&c| c >= x[0]))
+        .count();
+    println!(
+        "   legs dearer by > 0.1 % at the mission seed: {}, of which {luck} where the baseline's cost there is its cheapest of the {SEEDS} seeds",
+        dearer.len()
+    );
+    for (n, x, y) in dearer {
         println!("      {n}: baseline {}, current {}", show(x), show(y));
     }
 }
