@@ -866,7 +866,7 @@ fn repair(
             }
             if bound >= cur.0 {
                 st.bound_skips += 1;
-                if bound.is_finite() {
+                if kicks > 0 && bound.is_finite() {
                     above.push((bound, c));
                 }
                 continue;

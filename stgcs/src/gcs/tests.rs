@@ -125,18 +125,21 @@ fn repaired(
     (best.0, path, spent, st.repair_kicks, c0)
 }
 
+/// [`repaired`] as the baselines repair (no swaps, no kick), no bound.
+fn repaired_plainly(
+    start: &[usize],
+    budget: usize,
+    seen: &mut BTreeSet<Vec<usize>>,
+) -> (f64, Vec<usize>, usize, usize, f64) {
+    repaired(start, Formulation::ReducedRestrictions, budget, NONE, seen)
+}
+
 #[test]
 fn single_moves_cannot_leave_the_east_east_ladder() {
     // Without swaps and kicks (the baselines' repair) the east path stays:
     // what makes the next test mean something.
     let mut seen = BTreeSet::new();
-    let (c, path, _, kicks, c0) = repaired(
-        &[0, 2, 3, 5, 6],
-        Formulation::ReducedRestrictions,
-        72,
-        NONE,
-        &mut seen,
-    );
+    let (c, path, _, kicks, c0) = repaired_plainly(&[0, 2, 3, 5, 6], 72, &mut seen);
     assert_eq!(path, vec![0, 2, 3, 5, 6]);
     assert_eq!((c, kicks), (c0, 0));
 }
@@ -156,20 +159,8 @@ fn a_kick_leaves_a_local_optimum_where_two_swaps_are_needed() {
     // Each swap alone is dearer than the start: the kick, not a swap, made
     // the difference (the crossed paths were solved on the way).
     let mut one = BTreeSet::new();
-    let (c1, p1, _, _, _) = repaired(
-        &[0, 1, 3, 5, 6],
-        Formulation::ReducedRestrictions,
-        0,
-        NONE,
-        &mut one,
-    );
-    let (c2, p2, _, _, _) = repaired(
-        &[0, 2, 3, 4, 6],
-        Formulation::ReducedRestrictions,
-        0,
-        NONE,
-        &mut one,
-    );
+    let (c1, p1, _, _, _) = repaired_plainly(&[0, 1, 3, 5, 6], 0, &mut one);
+    let (c2, p2, _, _, _) = repaired_plainly(&[0, 2, 3, 4, 6], 0, &mut one);
     assert_eq!((p1, p2), (vec![0, 1, 3, 5, 6], vec![0, 2, 3, 4, 6]));
     assert!(c1 > c0 && c2 > c0, "{c1} {c2} vs {c0}");
     assert!(spent <= 72);
@@ -183,13 +174,7 @@ fn a_swap_takes_the_other_way_between_the_same_sets() {
     assert!(c < 0.6 * c0, "{c} vs {c0}");
     // Without swaps: no insert, drop or shortcut applies.
     let mut seen = BTreeSet::new();
-    let (c, path, spent, _, c0) = repaired(
-        &[0, 2, 3, 4, 6],
-        Formulation::ReducedRestrictions,
-        72,
-        NONE,
-        &mut seen,
-    );
+    let (c, path, spent, _, c0) = repaired_plainly(&[0, 2, 3, 4, 6], 72, &mut seen);
     assert_eq!((path, c, spent), (vec![0, 2, 3, 4, 6], c0, 0));
 }
 
