@@ -20,6 +20,11 @@
 //!
 //! Each timed leg runs three times, its median kept (plans are checked
 //! identical). `cargo bench -p stgcs --bench leg_distribution [-- /abs/WORLD.toml ...]`.
+//!
+//! `-- --costs FILE` plans every leg once in each mode at the mission seed,
+//! untimed, and writes one line per leg (world, mode, leg, the cost's bits
+//! and value) to FILE: two such files from before and after a change that
+//! must not move the plans are compared with `diff`.
 //! Targets (issue 12): median <= 30 ms, p95 <= 200 ms, max <= 1 s.
 
 use std::sync::Arc;
@@ -142,9 +147,15 @@ fn plan_legs(
 }
 
 fn main() {
-    let args: Vec<String> = std::env::args()
-        .skip(1)
+    let argv: Vec<String> = std::env::args().skip(1).collect();
+    let costs_file = argv
+        .iter()
+        .position(|a| a == "--costs")
+        .map(|i| argv.get(i + 1).expect("--costs FILE").clone());
+    let args: Vec<String> = argv
+        .iter()
         .filter(|a| a.ends_with(".toml"))
+        .cloned()
         .collect();
     let worlds: Vec<String> = if args.is_empty() {
         [
@@ -172,6 +183,10 @@ fn main() {
         ),
         ("current", Formulation::Reduced, FacetOrder::default()),
     ];
+    if let Some(file) = costs_file {
+        write_costs(&worlds, &modes, &file);
+        return;
+    }
     for path in worlds {
         let sc = scenario::Scenario::load(&path).expect("scenario");
         let mut costs: Vec<Vec<(String, f64)>> = Vec::new();
@@ -218,6 +233,31 @@ fn main() {
         }
         over_seeds(&sc, &mut graphs, &modes[0], &modes[2], &costs[0], &costs[2]);
     }
+}
+
+/// The `--costs FILE` mode: every leg once per mode, its cost's bits.
+fn write_costs(worlds: &[String], modes: &[(&str, Formulation, FacetOrder)], file: &str) {
+    use std::fmt::Write as _;
+    let mut out = String::new();
+    for path in worlds {
+        let sc = scenario::Scenario::load(path).expect("scenario");
+        let mut graphs: Graphs = Vec::new();
+        for (mode, formulation, order) in modes {
+            for l in plan_legs(&sc, &mut graphs, *formulation, *order, None, 1) {
+                let _ = writeln!(
+                    out,
+                    "{} | {mode} | {} | {:016x} | {} | {} sets",
+                    sc.mission.name,
+                    l.name,
+                    l.cost.to_bits(),
+                    l.cost,
+                    l.sets
+                );
+            }
+        }
+    }
+    std::fs::write(file, out).expect("write --costs file");
+    println!("wrote {file}");
 }
 
 /// The baseline's and the current planner's costs over `SEEDS` rounding
