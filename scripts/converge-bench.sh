@@ -15,7 +15,9 @@ runs="${2:-5}"
 shift $(( $# > 2 ? 2 : $# )) || true
 [[ "${1:-}" == "--" ]] && shift
 extra=("$@")
-bin="$root/target/release/cbba-agent"
+# shellcheck source=lib/build.sh
+. "$root/scripts/lib/build.sh"
+bin="$(release_dir "$root")/cbba-agent"
 [[ -x "$bin" ]] || { echo "build first: cargo test --workspace --release --no-run" >&2; exit 2; }
 n=$(python3 -c "import tomllib,sys;print(len(tomllib.load(open(sys.argv[1],'rb'))['agents']))" "$config")
 work="$(mktemp -d)"

@@ -73,15 +73,10 @@ for l in $LOSSES; do [[ "$l" =~ ^(0([.][0-9]+)?|1([.]0+)?)$ ]] || die "--losses:
 for d in $DELAYS; do [[ "$d" =~ ^[0-9]+([.][0-9]+)?$ ]] || die "--delays: $d is not milliseconds"; done
 for s in $SEEDS; do [[ "$s" =~ ^[0-9]+$ ]] || die "--seeds: $s is not a seed"; done
 
-TARGET="${CARGO_TARGET_DIR:-$ROOT/target}"
-[[ "$TARGET" = /* ]] || TARGET="$ROOT/$TARGET"
-REPORT="$TARGET/release/cbba-report"
-if [ "$BUILD" = 1 ]; then
-    # shellcheck source=lib/build.sh
-    . "$ROOT/scripts/lib/build.sh"
-    build_release "$ROOT" "$TARGET" fault-sweep || exit 1
-fi
-[ -x "$REPORT" ] || die "$REPORT: not built (run without --no-build)"
+# shellcheck source=lib/build.sh
+. "$ROOT/scripts/lib/build.sh"
+release_bins "$ROOT" "$BUILD" fault-sweep cbba-report || exit $?
+REPORT="$BIN/cbba-report"
 INFO="$("$REPORT" info --config "$CONFIG")" || exit 2
 MISSION="$(sed -n 's/^mission=//p' <<<"$INFO")"
 [ -n "$OUT" ] || OUT="out/$MISSION-sweep"

@@ -36,7 +36,7 @@ and writes SVG pictures into DIR.
   --insecure         plain TCP without authentication (the report says
                      INSECURE); by default the runner writes fresh mission
                      keys into DIR/keys (`cbba-agent keys`) and the agents
-                     talk mTLS with zenoh access control (README, Security)
+                     talk mTLS with zenoh access control (docs/security.md)
   --no-build         use the binaries in the target dir as they are (otherwise
                      `cargo test --workspace --release --no-run` first: the
                      very build `cargo test --workspace --release` makes, so
@@ -122,18 +122,11 @@ for k in "${KILLS[@]+"${KILLS[@]}"}"; do
     [[ "$k" =~ ^[0-9]+@[0-9]+([.][0-9]+)?$ ]] || die "--kill $k: expected ID@SECONDS, e.g. 1@3.5"
 done
 
-TARGET="${CARGO_TARGET_DIR:-$ROOT/target}"
-[[ "$TARGET" = /* ]] || TARGET="$ROOT/$TARGET"
-BIN="$TARGET/release"
-if [ "$BUILD" = 1 ]; then
-    # shellcheck source=lib/build.sh
-    . "$ROOT/scripts/lib/build.sh"
-    build_release "$ROOT" "$TARGET" run-mission || exit 1
-fi
+# shellcheck source=lib/build.sh
+. "$ROOT/scripts/lib/build.sh"
+release_bins "$ROOT" "$BUILD" run-mission cbba-agent cbba-report || exit $?
 AGENT="$BIN/cbba-agent"
 REPORT="$BIN/cbba-report"
-[ -x "$AGENT" ] || die "$AGENT: not built (run without --no-build)"
-[ -x "$REPORT" ] || die "$REPORT: not built (run without --no-build)"
 
 # Validate the scenario once, here (one clear line and exit 2 if bad).
 INFO="$("$REPORT" info --config "$CONFIG" ${NETEM:+--netem "$NETEM"})" || exit 2

@@ -92,17 +92,11 @@ if [ "${#CONFIGS[@]}" -eq 0 ] && [ "${#GENS[@]}" -eq 0 ]; then
     GENS=("5x15:3")
 fi
 
-TARGET="${CARGO_TARGET_DIR:-$ROOT/target}"
-[[ "$TARGET" = /* ]] || TARGET="$ROOT/$TARGET"
-BIN="$TARGET/release"
-if [ "$BUILD" = 1 ]; then
-    # shellcheck source=lib/build.sh
-    . "$ROOT/scripts/lib/build.sh"
-    build_release "$ROOT" "$TARGET" scale-bench || exit 1
-fi
+# shellcheck source=lib/build.sh
+. "$ROOT/scripts/lib/build.sh"
+release_bins "$ROOT" "$BUILD" scale-bench cbba-report || exit $?
 REPORT="$BIN/cbba-report"
 GEN="$BIN/cbba-scenario"
-[ -x "$REPORT" ] || die "$REPORT: not built (run without --no-build)"
 mkdir -p "$OUT/configs" || die "$OUT: cannot create the output folder"
 
 # Generated cities: written once, then run like any other scenario.

@@ -16,10 +16,10 @@ config="${1:-$root/configs/paper-exp2.toml}"
 runs="${2:-5}"
 [[ -f "$config" ]] || { echo "tls-cost.sh: $config: no such scenario file" >&2; exit 2; }
 [[ "$runs" =~ ^[1-9][0-9]*$ ]] || { echo "tls-cost.sh: RUNS $runs: not a positive integer" >&2; exit 2; }
-target="${CARGO_TARGET_DIR:-$root/target}"
-[[ "$target" = /* ]] || target="$root/$target"
-bin="$target/release/cbba-agent"
-report="$target/release/cbba-report"
+# shellcheck source=lib/build.sh
+. "$root/scripts/lib/build.sh"
+bin="$(release_dir "$root")/cbba-agent"
+report="$(release_dir "$root")/cbba-report"
 for b in "$bin" "$report"; do
   [[ -x "$b" ]] || { echo "tls-cost.sh: $b: build first (cargo test --workspace --release --no-run)" >&2; exit 2; }
 done

@@ -13,7 +13,7 @@
 //! (membership: dead, finished, restarted, unreachable peers; convergence,
 //! done, linger, when to publish and to rebuild) are the pure [`Node`];
 //! [`run`] is the driver that gives it messages, liveliness and time, and
-//! runs bundle builds on a planner thread so the loop never goes deaf.
+//! runs bundle builds on a worker thread so the loop never goes deaf.
 //! The committed trajectory comes from the scorer's cache, so the arrival
 //! times it was bid with are the ones committed.
 //!
@@ -48,10 +48,10 @@ mod guard;
 mod inbox;
 mod keys;
 mod node;
-mod planner;
 mod runtime;
 mod transport;
 mod wire;
+mod worker;
 
 pub use cbba_results::{
     read_result, result_path, write_result, AgentResult, AgentStatus, Counters, LegResult,

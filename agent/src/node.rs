@@ -89,8 +89,7 @@ pub struct NodeConfig {
     /// Stale builds abandoned in a row after which the next stale one is
     /// adopted (with what came meanwhile replayed on it) instead: without
     /// this bound an agent whose builds outlast the gaps between its peers'
-    /// changes never finishes one (city-20x60 on 2 cores: 23 abandoned in a
-    /// row, first bids after 110 s). Default [`MAX_ABANDONED_IN_A_ROW`].
+    /// changes never finishes one. Default [`MAX_ABANDONED_IN_A_ROW`].
     pub max_abandoned_in_a_row: u32,
     /// `[mission] name` (for the messages and the errors).
     pub mission: String,
@@ -110,10 +109,9 @@ pub struct NodeConfig {
     pub stall: Duration,
 }
 
-/// Default of [`NodeConfig::max_abandoned_in_a_row`]. At 1 (every other
-/// build adopted) a generated 5 x 15 city took 16-23 s instead of 8 s: a
-/// bundle chosen on old news makes churn. Agents of small teams abandon at
-/// most 4 builds in all, so 4 leaves them as they were.
+/// Default of [`NodeConfig::max_abandoned_in_a_row`]. Lower values adopt
+/// bundles chosen on old news, which makes churn; agents of small teams
+/// abandon at most 4 builds in all, so 4 leaves them as they were.
 pub const MAX_ABANDONED_IN_A_ROW: u32 = 4;
 
 impl NodeConfig {

@@ -7,61 +7,27 @@ use crate::guard::DEFAULT_CLOCK_SLACK_MS;
 use cbba::{AnyScorer, Scorer};
 use scenario::Scenario;
 
-const SCENARIO: &str = r#"
-[mission]
-name = "node-test"
-horizon = 60.0
-
-[world]
-min = [0.0, 0.0, 0.0]
-max = [100.0, 100.0, 30.0]
-
-[agent_defaults]
-max_speed = 10.0
-capacity = 2
-radius = 0.5
-
-[[agents]]
-name = "a"
-start = [5.0, 5.0, 5.0]
-
-[[agents]]
-name = "b"
-start = [95.0, 95.0, 5.0]
-
-[[agents]]
-name = "c"
-start = [5.0, 95.0, 5.0]
-
-[[tasks]]
-name = "near-a"
-position = [15.0, 10.0, 5.0]
-reward = 50.0
-
-[[tasks]]
-name = "near-b"
-position = [85.0, 90.0, 5.0]
-reward = 50.0
-
-[[tasks]]
-name = "near-c"
-position = [10.0, 85.0, 5.0]
-reward = 50.0
-
-[planner]
-bids = "straight-line"
-
-[comms]
-heartbeat_ms = 100
-quiet_ms = 1000
-"#;
+/// Three agents in three corners, each with a task next to it.
+fn scenario_toml() -> String {
+    testkit::ScenarioToml::new("node-test", 60.0)
+        .world([0.0; 3], [100.0, 100.0, 30.0])
+        .agent("a", [5.0, 5.0, 5.0])
+        .agent("b", [95.0, 95.0, 5.0])
+        .agent("c", [5.0, 95.0, 5.0])
+        .task("near-a", [15.0, 10.0, 5.0], 50.0)
+        .task("near-b", [85.0, 90.0, 5.0], 50.0)
+        .task("near-c", [10.0, 85.0, 5.0], 50.0)
+        .section("[planner]\nbids = \"straight-line\"\n")
+        .section("[comms]\nheartbeat_ms = 100\nquiet_ms = 1000\n")
+        .to_string()
+}
 
 const SPLIT: Duration = Duration::from_secs(8);
 const LINGER: Duration = Duration::from_secs(2);
 const UNIX0: u64 = 1_765_000_000_000;
 
 fn scenario() -> Scenario {
-    Scenario::from_toml(SCENARIO, "node-test.toml").expect("scenario")
+    Scenario::from_toml(&scenario_toml(), "node-test.toml").expect("scenario")
 }
 
 fn ms(t: u64) -> Duration {
@@ -83,7 +49,7 @@ struct Peer {
 impl Peer {
     fn new(s: &Scenario, id: usize, t0: Instant) -> Peer {
         let mut cbba =
-            CbbaAgent::new(cbba::AgentConfig::from_scenario(s, id).expect("cfg")).expect("cbba");
+            CbbaAgent::new(cbba::CbbaConfig::from_scenario(s, id).expect("cfg")).expect("cbba");
         cbba.set_counter_floor(UNIX0);
         Peer {
             node: Node::new(
@@ -674,7 +640,7 @@ fn bad_foreign_and_non_neighbour_messages_are_counted_and_dropped() {
     assert!(peers[0].node.admit(1));
 
     // A line topology: 0 - 1 - 2, so 0 ignores 2.
-    let text = SCENARIO.replace("quiet_ms = 1000", "quiet_ms = 1000\ntopology = \"line\"");
+    let text = scenario_toml().replace("quiet_ms = 1000", "quiet_ms = 1000\ntopology = \"line\"");
     let s = Scenario::from_toml(&text, "line.toml").expect("scenario");
     let mut p = Peer::new(&s, 0, t0);
     assert!(!p.node.admit(2));
@@ -924,7 +890,7 @@ fn peers_follow_the_incarnation_heard_first_and_drop_a_second_one() {
 /// Agent 0 of `s`, alone, hearing agent 1 of another version of the scenario.
 fn foreign_version(t0: Instant) -> (Peer, StateMessage) {
     let s = scenario();
-    let text = SCENARIO.replace("reward = 50.0", "reward = 51.0");
+    let text = scenario_toml().replace("reward = 50.0", "reward = 51.0");
     let other = Scenario::from_toml(&text, "other.toml").expect("scenario");
     assert_ne!(s.mission_hash(), other.mission_hash());
     let mut p = Peer::new(&s, 0, t0);

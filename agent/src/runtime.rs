@@ -1,33 +1,33 @@
 //! The driver (docs/DESIGN.md §6): a thin async loop around the pure
 //! [`Node`]. It owns the I/O the node must not: the zenoh transport, the
-//! netem layer, the planner thread, the clock, signals and the result file.
+//! netem layer, the bundle worker thread, the clock, signals and the result file.
 //!
 //! ```text
 //! zenoh sample ─► admit (topology) ─► netem ─► Node::step(State)
 //! liveliness   ─────────────────────────────► Node::step(Alive)
-//! planner      ─────────────────────────────► Node::step(Built)
+//! worker       ─────────────────────────────► Node::step(Built)
 //! heartbeat, end of quiet period ───────────► Node::tick
 //! shutdown, --timeout ──────────────────────► Node::stop
-//! actions: Publish → zenoh put; Build/Abandon → planner; Finish → result
+//! actions: Publish → zenoh put; Build/Abandon → worker; Finish → result
 //! ```
 //!
-//! The loop never plans and never waits on the planner, so heartbeats,
+//! The loop never plans and never waits on the worker, so heartbeats,
 //! messages, liveliness, shutdown and `--timeout` are served while a leg
 //! solve runs. It measures the gap between two of its own publications
 //! (`max_publish_gap_ms` in the result).
 
-use crate::inbox::Inbox;
-use crate::node::{Action, Duplicate, Event, Mismatch, Node, NodeConfig};
-use crate::planner::{Commit, Planner, Report};
+use crate::inbox::{Inbox, InboxStats};
+use crate::node::{Action, Duplicate, Event, Mismatch, Node, NodeConfig, NodeCounters};
 use crate::transport::{Inbound, Transport};
 use crate::wire::{Incarnation, Keys};
+use crate::worker::{BundleWorker, Commit, Report};
 use crate::{AgentConfig, AgentError, Result, Security};
 use cbba::CbbaAgent;
 use cbba_results::{
     duplicate_result_path, write_result, write_result_at, AgentResult, AgentStatus, Counters,
     DeclineReason, DeclinedTask, TaskView,
 };
-use netem::Netem;
+use netem::{Netem, StatsSnapshot};
 use std::future::Future;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use tokio::sync::mpsc;
@@ -35,7 +35,7 @@ use tokio::time::MissedTickBehavior;
 use tracing::{info, warn};
 
 /// How long a stopping agent (interrupted, timed out) waits for the
-/// planner to hand over a commit it does not have yet.
+/// worker to hand over a commit it does not have yet.
 const STOP_COMMIT_WAIT: Duration = Duration::from_millis(30);
 
 /// Runs one agent until it is done, times out or `shutdown` resolves.
@@ -64,7 +64,7 @@ pub async fn run(cfg: AgentConfig, shutdown: impl Future<Output = ()>) -> Result
     if cfg.security == Security::Insecure {
         warn!("INSECURE: plain TCP, no authentication (--insecure): any local process can publish as any agent");
     }
-    let mut cbba_cfg = cbba::AgentConfig::from_scenario(scenario, me)?;
+    let mut cbba_cfg = cbba::CbbaConfig::from_scenario(scenario, me)?;
     cbba_cfg.bundle.threads = cfg.threads;
     let mut cbba = CbbaAgent::new(cbba_cfg)?;
     cbba.set_counter_floor(unix_start);
@@ -86,17 +86,17 @@ pub async fn run(cfg: AgentConfig, shutdown: impl Future<Output = ()>) -> Result
         me,
         tokio::time::Instant::from_std(start),
     );
-    // The scorer (and the world graph) is built on the planner thread:
+    // The scorer (and the world graph) is built on the worker thread:
     // the agent publishes while it is built.
-    let (planner, mut reports) =
-        Planner::spawn(scenario.clone(), me).map_err(|source| AgentError::Io {
+    let (worker, mut reports) =
+        BundleWorker::spawn(scenario.clone(), me).map_err(|source| AgentError::Io {
             path: "planner thread".into(),
             source,
         })?;
     let mut node = Node::new(node_cfg, cbba, start, unix_start);
     let mut d = Driver {
         transport: &transport,
-        planner,
+        worker,
         last_publish: None,
         max_gap: Duration::ZERO,
         sent: 0,
@@ -155,7 +155,7 @@ pub async fn run(cfg: AgentConfig, shutdown: impl Future<Output = ()>) -> Result
                     Vec::new()
                 }
                 Some(Report::Built { gen, agent, commit, secs }) => {
-                    d.planner.reported(gen);
+                    d.worker.reported(gen);
                     if commit.is_some() {
                         d.last_commit = commit;
                     }
@@ -189,37 +189,15 @@ pub async fn run(cfg: AgentConfig, shutdown: impl Future<Output = ()>) -> Result
         superseded_in_inbox = inbox.stats().superseded,
         "input hardening"
     );
-    d.planner.abandon_all();
+    d.worker.abandon_all();
     let commit = d.final_commit(&node, status, &mut reports).await;
-    let ns = net.stats();
-    let nc = node.counters();
-    let counters = Counters {
-        messages_sent: d.sent,
-        messages_received: nc.received,
-        messages_rejected: nc.rejected,
-        messages_ignored: nc.ignored,
-        netem_dropped: ns.dropped(),
-        netem_delayed: ns.delayed,
-        netem_duplicated: ns.duplicated,
-        netem_dropped_loss: ns.dropped_loss,
-        netem_dropped_burst: ns.dropped_burst,
-        netem_dropped_partition: ns.dropped_partition,
-        netem_reordered: ns.reordered,
-        gcs_solves: commit.as_ref().map_or(0, |c| c.stats.solves),
-        cache_hits: commit.as_ref().map_or(0, |c| c.stats.cache_hits),
-        builds: nc.builds,
-        builds_abandoned: nc.abandoned,
-        builds_adopted_stale: nc.adopted_stale,
-        bid_candidates: commit.as_ref().map_or(0, |c| c.bundle_stats.candidates),
-        bid_solved: commit.as_ref().map_or(0, |c| c.bundle_stats.solved),
-        bid_pruned: commit.as_ref().map_or(0, |c| c.bundle_stats.pruned),
-        rejected_ahead: nc.rejected_ahead,
-        rejected_bid: nc.rejected_bid,
-        rejected_foreign: nc.rejected_foreign,
-        rejected_duplicate: nc.rejected_duplicate,
-        rejected_own_key: nc.rejected_own_key,
-        inbox_superseded: inbox.stats().superseded,
-    };
+    let counters = result_counters(
+        d.sent,
+        &node.counters(),
+        &net.stats(),
+        &inbox.stats(),
+        commit.as_ref(),
+    );
     let result = result(&cfg, &node, status, commit, counters, d.max_gap, start);
     let misconfigured = matches!(status, AgentStatus::DuplicateId | AgentStatus::WrongMission);
     if !misconfigured {
@@ -261,7 +239,8 @@ pub async fn run(cfg: AgentConfig, shutdown: impl Future<Output = ()>) -> Result
 /// The I/O side of the loop: carries out the node's actions.
 struct Driver<'a> {
     transport: &'a Transport,
-    planner: Planner,
+    /// The bundle-building thread: builds, abandons and commits go to it.
+    worker: BundleWorker,
     /// When we last published (for the gap).
     last_publish: Option<Instant>,
     /// Largest gap between two publications so far.
@@ -289,8 +268,8 @@ impl Driver<'_> {
                     }
                     Err(e) => warn!("{e}"),
                 },
-                Action::Build { gen, agent } => self.planner.build(gen, agent),
-                Action::Abandon { gen } => self.planner.abandon(gen),
+                Action::Build { gen, agent } => self.worker.build(gen, agent),
+                Action::Abandon { gen } => self.worker.abandon(gen),
                 Action::Finish(s) => finish = Some(s),
             }
         }
@@ -298,7 +277,7 @@ impl Driver<'_> {
     }
 
     /// The committed trajectory to report: the last build's when it is of
-    /// the final state; otherwise asked of the planner (done or split:
+    /// the final state; otherwise asked of the worker (done or split:
     /// waited for, bounded by `--timeout`; interrupted or timed out: only
     /// if it answers at once, else the last build's).
     async fn final_commit(
@@ -320,12 +299,12 @@ impl Driver<'_> {
             AgentStatus::DuplicateId | AgentStatus::WrongMission => return None,
             AgentStatus::Done | AgentStatus::Split => Duration::from_secs(30),
             // A build still runs there: its next answer would be late.
-            AgentStatus::Timeout | AgentStatus::Interrupted if self.planner.busy() => {
+            AgentStatus::Timeout | AgentStatus::Interrupted if self.worker.busy() => {
                 return self.last_commit.take();
             }
             AgentStatus::Timeout | AgentStatus::Interrupted => STOP_COMMIT_WAIT,
         };
-        self.planner.commit(Box::new(cbba.clone()));
+        self.worker.commit(Box::new(cbba.clone()));
         let got = tokio::time::timeout(wait, async {
             while let Some(r) = reports.recv().await {
                 if let Report::Committed(c) = r {
@@ -357,6 +336,47 @@ fn unix_ms() -> u64 {
         .duration_since(UNIX_EPOCH)
         .map(|d| d.as_millis() as u64)
         .unwrap_or(0)
+}
+
+/// The result's counters, each from the part that counts it: the driver
+/// (publications), the node (inputs and builds), netem, the inbox, and
+/// the committed state's planner (zero without a commit).
+fn result_counters(
+    sent: u64,
+    node: &NodeCounters,
+    net: &StatsSnapshot,
+    inbox: &InboxStats,
+    commit: Option<&Commit>,
+) -> Counters {
+    let planned = commit.map(|c| c.stats).unwrap_or_default();
+    let built = commit.map(|c| c.bundle_stats).unwrap_or_default();
+    Counters {
+        messages_sent: sent,
+        messages_received: node.received,
+        messages_rejected: node.rejected,
+        messages_ignored: node.ignored,
+        rejected_ahead: node.rejected_ahead,
+        rejected_bid: node.rejected_bid,
+        rejected_foreign: node.rejected_foreign,
+        rejected_duplicate: node.rejected_duplicate,
+        rejected_own_key: node.rejected_own_key,
+        builds: node.builds,
+        builds_abandoned: node.abandoned,
+        builds_adopted_stale: node.adopted_stale,
+        netem_dropped: net.dropped(),
+        netem_delayed: net.delayed,
+        netem_duplicated: net.duplicated,
+        netem_dropped_loss: net.dropped_loss,
+        netem_dropped_burst: net.dropped_burst,
+        netem_dropped_partition: net.dropped_partition,
+        netem_reordered: net.reordered,
+        inbox_superseded: inbox.superseded,
+        gcs_solves: planned.solves,
+        cache_hits: planned.cache_hits,
+        bid_candidates: built.candidates,
+        bid_solved: built.solved,
+        bid_pruned: built.pruned,
+    }
 }
 
 /// The result file's content.

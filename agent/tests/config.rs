@@ -4,51 +4,21 @@ use agent::Args;
 use clap::Parser;
 use std::path::PathBuf;
 
-const SCENARIO: &str = r#"
-[mission]
-name = "cfg-test"
-horizon = 30.0
-seed = 1
-
-[world]
-min = [0.0, 0.0, 0.0]
-max = [50.0, 50.0, 20.0]
-
-[agent_defaults]
-max_speed = 5.0
-capacity = 1
-radius = 0.5
-
-[[agents]]
-name = "a"
-start = [1.0, 1.0, 1.0]
-
-[[agents]]
-name = "b"
-start = [40.0, 40.0, 1.0]
-
-[[agents]]
-name = "c"
-start = [1.0, 40.0, 1.0]
-
-[[tasks]]
-name = "t"
-position = [25.0, 25.0, 1.0]
-reward = 10.0
-
-[comms]
-base_port = 9100
-
-[netem]
-delay_ms = 10.0
-loss = 0.1
-duplicate = 0.2
-
-[[netem.partitions]]
-start_ms = 0
-end_ms = 1000
-groups = [[0], [1, 2]]
-"#;
+/// Three agents, one task, a base port and a netem section with a partition.
+fn scenario_toml() -> String {
+    testkit::ScenarioToml::new("cfg-test", 30.0)
+        .seed(1)
+        .world([0.0; 3], [50.0, 50.0, 20.0])
+        .agent_defaults(5.0, 1, 0.5)
+        .agent("a", [1.0, 1.0, 1.0])
+        .agent("b", [40.0, 40.0, 1.0])
+        .agent("c", [1.0, 40.0, 1.0])
+        .task("t", [25.0, 25.0, 1.0], 10.0)
+        .section("[comms]\nbase_port = 9100\n")
+        .section("[netem]\ndelay_ms = 10.0\nloss = 0.1\nduplicate = 0.2\n")
+        .section("[[netem.partitions]]\nstart_ms = 0\nend_ms = 1000\ngroups = [[0], [1, 2]]\n")
+        .to_string()
+}
 
 fn scenario_file() -> PathBuf {
     // One file per call: tests run in parallel.
@@ -56,7 +26,7 @@ fn scenario_file() -> PathBuf {
     let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let p = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
         .join(format!("agent-cfg-test-{}-{k}.toml", std::process::id()));
-    std::fs::write(&p, SCENARIO).expect("write");
+    std::fs::write(&p, scenario_toml()).expect("write");
     p
 }
 

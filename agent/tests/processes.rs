@@ -7,58 +7,24 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-const SCENARIO: &str = r#"
-[mission]
-name = "agent-test-NAME"
-horizon = 60.0
-seed = 3
-
-[world]
-min = [0.0, 0.0, 0.0]
-max = [100.0, 100.0, 30.0]
-
-[agent_defaults]
-max_speed = 10.0
-capacity = 2
-radius = 0.5
-
-[[agents]]
-name = "a"
-start = [5.0, 5.0, 5.0]
-
-[[agents]]
-name = "b"
-start = [95.0, 95.0, 5.0]
-
-[[tasks]]
-name = "near-a"
-position = [20.0, 10.0, 5.0]
-reward = 50.0
-
-[[tasks]]
-name = "near-b"
-position = [80.0, 90.0, 5.0]
-reward = 50.0
-
-[[tasks]]
-name = "middle"
-position = [50.0, 45.0, 5.0]
-reward = 50.0
-
-[[tasks]]
-name = "moving"
-position = [10.0, 90.0, 5.0]
-velocity = [2.0, 0.0, 0.0]
-window = [0.0, 30.0]
-reward = 50.0
-
-[planner]
-bids = "straight-line"
-
-[comms]
-heartbeat_ms = 50
-quiet_ms = 400
-"#;
+/// Two agents in opposite corners, a task near each, one between them and
+/// a moving one; `NAME` in the mission name is replaced per test.
+fn scenario_toml() -> String {
+    testkit::ScenarioToml::new("agent-test-NAME", 60.0)
+        .seed(3)
+        .world([0.0; 3], [100.0, 100.0, 30.0])
+        .agent("a", [5.0, 5.0, 5.0])
+        .agent("b", [95.0, 95.0, 5.0])
+        .task("near-a", [20.0, 10.0, 5.0], 50.0)
+        .task("near-b", [80.0, 90.0, 5.0], 50.0)
+        .task("middle", [50.0, 45.0, 5.0], 50.0)
+        .task("moving", [10.0, 90.0, 5.0], 50.0)
+        .velocity([2.0, 0.0, 0.0])
+        .window([0.0, 30.0])
+        .section("[planner]\nbids = \"straight-line\"\n")
+        .section("[comms]\nheartbeat_ms = 50\nquiet_ms = 400\n")
+        .to_string()
+}
 
 fn bin() -> &'static str {
     env!("CARGO_BIN_EXE_cbba-agent")
@@ -79,7 +45,7 @@ fn temp_dir(name: &str) -> PathBuf {
 
 fn write_scenario(dir: &Path, name: &str) -> PathBuf {
     let p = dir.join("scenario.toml");
-    std::fs::write(&p, SCENARIO.replace("NAME", name)).expect("write scenario");
+    std::fs::write(&p, scenario_toml().replace("NAME", name)).expect("write scenario");
     p
 }
 
@@ -401,7 +367,7 @@ fn alone_it_times_out_with_exit_3_and_writes_its_state() {
 #[test]
 fn an_agent_with_room_lists_the_tasks_it_declined() {
     let dir = temp_dir("declined");
-    let text = SCENARIO.replace("NAME", "declined").replacen(
+    let text = scenario_toml().replace("NAME", "declined").replacen(
         "[[agents]]\nname = \"b\"\nstart = [95.0, 95.0, 5.0]\n",
         "",
         1,

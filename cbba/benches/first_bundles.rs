@@ -15,7 +15,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use cbba::{
-    AgentConfig, BundleSettings, BundleStats, CbbaAgent, Scorer, ScorerStats, StgcsScorer,
+    BundleSettings, BundleStats, CbbaAgent, CbbaConfig, Scorer, ScorerStats, StgcsScorer,
     StraightLineScorer,
 };
 
@@ -34,6 +34,24 @@ fn env_usize(name: &str, default: usize) -> usize {
 fn load(name: &str) -> scenario::Scenario {
     let path = format!("{}/../configs/{name}", env!("CARGO_MANIFEST_DIR"));
     scenario::Scenario::load(&path).unwrap_or_else(|e| panic!("{path}: {e}"))
+}
+
+/// The scenario's whole team on the sim network (its topology, its seed),
+/// agent `i` bidding with `scorer(i)`: fresh agents and, as built, cold caches.
+fn sim_network<S: Scorer>(
+    s: &scenario::Scenario,
+    scorer: impl Fn(usize) -> S,
+) -> cbba::sim::SimNetwork<S> {
+    let n = s.agents.len();
+    let agents = (0..n)
+        .map(|i| CbbaAgent::new(CbbaConfig::from_scenario(s, i).unwrap()).unwrap())
+        .collect();
+    let scorers = (0..n).map(scorer).collect();
+    let cfg = cbba::sim::SimConfig::new(
+        cbba::sim::adjacency(&s.comms.topology, n).unwrap(),
+        s.mission.seed,
+    );
+    cbba::sim::SimNetwork::new(agents, scorers, cfg).unwrap()
 }
 
 /// Graphs per distinct agent radius, shared by the agents like the runner does.
@@ -74,7 +92,7 @@ fn first_bundle(
 ) -> (f64, Built, BundleStats, ScorerStats) {
     let t = Instant::now();
     let mut sc = StgcsScorer::from_scenario(s, id, g.clone()).expect("scorer");
-    let mut cfg = AgentConfig::from_scenario(s, id).unwrap();
+    let mut cfg = CbbaConfig::from_scenario(s, id).unwrap();
     cfg.bundle = mode;
     let mut a = CbbaAgent::new(cfg).unwrap();
     a.build_bundle(&mut sc);
@@ -127,13 +145,8 @@ fn compare_modes(label: &str, s: &scenario::Scenario, agents: usize, repeats: us
         };
         let (mut bs, mut ss) = (BundleStats::default(), ScorerStats::default());
         for (_, b, s) in &last {
-            bs.candidates += b.candidates;
-            bs.solved += b.solved;
-            bs.pruned += b.pruned;
-            ss.solves += s.solves;
-            ss.cache_hits += s.cache_hits;
-            ss.pruned += s.pruned;
-            ss.speculative += s.speculative;
+            bs.add(b);
+            ss.add(s);
         }
         let m = median(totals);
         if !mode.pruning {
@@ -189,17 +202,9 @@ fn main() {
     for _ in 0..repeats {
         let n = s.agents.len();
         let t = Instant::now();
-        let agents = (0..n)
-            .map(|i| CbbaAgent::new(AgentConfig::from_scenario(&s, i).unwrap()).unwrap())
-            .collect();
-        let scorers = (0..n)
-            .map(|i| StgcsScorer::from_scenario(&s, i, graph.clone()).unwrap())
-            .collect();
-        let cfg = cbba::sim::SimConfig::new(
-            cbba::sim::adjacency(&s.comms.topology, n).unwrap(),
-            s.mission.seed,
-        );
-        let mut net = cbba::sim::SimNetwork::new(agents, scorers, cfg).unwrap();
+        let mut net = sim_network(&s, |i| {
+            StgcsScorer::from_scenario(&s, i, graph.clone()).unwrap()
+        });
         let out = net.run();
         times.push(t.elapsed().as_secs_f64());
         let (solves, hits) = net.scorers.iter().fold((0, 0), |(a, b), sc| {
@@ -225,17 +230,7 @@ fn main() {
     // allocation with real ST-GCS legs (what the paper argues against).
     {
         let n = s.agents.len();
-        let agents = (0..n)
-            .map(|i| CbbaAgent::new(AgentConfig::from_scenario(&s, i).unwrap()).unwrap())
-            .collect();
-        let scorers = (0..n)
-            .map(|i| StraightLineScorer::from_scenario(&s, i).unwrap())
-            .collect();
-        let cfg = cbba::sim::SimConfig::new(
-            cbba::sim::adjacency(&s.comms.topology, n).unwrap(),
-            s.mission.seed,
-        );
-        let mut net = cbba::sim::SimNetwork::new(agents, scorers, cfg).unwrap();
+        let mut net = sim_network(&s, |i| StraightLineScorer::from_scenario(&s, i).unwrap());
         let out = net.run();
         let mut flown = Vec::new();
         let mut believed = Vec::new();
@@ -271,7 +266,7 @@ fn main() {
             let t = Instant::now();
             for id in 0..s.agents.len() {
                 let mut sc = StraightLineScorer::from_scenario(&s, id).unwrap();
-                let mut cfg = AgentConfig::from_scenario(&s, id).unwrap();
+                let mut cfg = CbbaConfig::from_scenario(&s, id).unwrap();
                 cfg.bundle.pruning = pruning;
                 let mut a = CbbaAgent::new(cfg).unwrap();
                 a.build_bundle(&mut sc);

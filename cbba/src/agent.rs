@@ -1,17 +1,20 @@
 //! One agent's CBBA state machine: bundle building, consensus, release.
 
 use crate::bundle::{BundleSettings, BundleStats};
-use crate::consensus::{decide, outbids, Action, Side};
+use crate::consensus::{decide, outbids, EntryAction, Side};
 use crate::message::{digest_of, CbbaMessage};
 use crate::mission::CommittedPath;
 use crate::scorer::{PathEval, Scorer};
 use crate::{CbbaError, Result};
 use stgcs::Departure;
 
-/// What an agent needs to know about the mission.
+/// What a CBBA agent needs to know about the mission (the agent process's
+/// own settings are `agent::AgentConfig`).
 #[derive(Debug, Clone, PartialEq)]
-pub struct AgentConfig {
+pub struct CbbaConfig {
+    /// This agent's index in the scenario (ties go to the lower id).
     pub id: usize,
+    /// Team size: the length of the timestamp vector s.
     pub n_agents: usize,
     /// Most tasks in the bundle (L_capacity).
     pub capacity: usize,
@@ -23,12 +26,12 @@ pub struct AgentConfig {
     pub bundle: BundleSettings,
 }
 
-impl AgentConfig {
+impl CbbaConfig {
     /// Agent `id` of the scenario: its capacity, the task rewards, the
     /// planner's `bid_warping`.
-    pub fn from_scenario(s: &scenario::Scenario, id: usize) -> Result<AgentConfig> {
+    pub fn from_scenario(s: &scenario::Scenario, id: usize) -> Result<CbbaConfig> {
         let a = crate::scorer::agent_of(s, id)?;
-        let cfg = AgentConfig {
+        let cfg = CbbaConfig {
             id,
             n_agents: s.agents.len(),
             capacity: a.capacity,
@@ -40,6 +43,7 @@ impl AgentConfig {
         Ok(cfg)
     }
 
+    /// Checks what [`CbbaAgent::new`] relies on: the id in range, finite rewards.
     pub fn validate(&self) -> Result<()> {
         self.bundle.validate()?;
         if self.id >= self.n_agents {
@@ -65,7 +69,7 @@ impl AgentConfig {
 /// Agent i's CBBA state. No I/O: feed it messages, build, send its message.
 #[derive(Debug, Clone)]
 pub struct CbbaAgent {
-    cfg: AgentConfig,
+    cfg: CbbaConfig,
     bundle: Vec<usize>,
     path: Vec<usize>,
     y: Vec<f64>,
@@ -103,7 +107,7 @@ pub enum Declined {
 type Best = Option<(f64, usize, usize)>;
 
 impl CbbaAgent {
-    pub fn new(cfg: AgentConfig) -> Result<CbbaAgent> {
+    pub fn new(cfg: CbbaConfig) -> Result<CbbaAgent> {
         cfg.validate()?;
         let (n, m) = (cfg.n_agents, cfg.rewards.len());
         Ok(CbbaAgent {
@@ -123,7 +127,7 @@ impl CbbaAgent {
     pub fn id(&self) -> usize {
         self.cfg.id
     }
-    pub fn config(&self) -> &AgentConfig {
+    pub fn config(&self) -> &CbbaConfig {
         &self.cfg
     }
     pub fn n_tasks(&self) -> usize {
@@ -474,9 +478,9 @@ impl CbbaAgent {
                 },
             );
             match d.action {
-                Action::Update => (self.y[j], self.z[j]) = (yk, zk),
-                Action::Reset => (self.y[j], self.z[j]) = (0.0, None),
-                Action::Leave => {}
+                EntryAction::Update => (self.y[j], self.z[j]) = (yk, zk),
+                EntryAction::Reset => (self.y[j], self.z[j]) = (0.0, None),
+                EntryAction::Leave => {}
             }
         }
         for (m, &sm) in msg.s.iter().enumerate() {

@@ -27,7 +27,7 @@ fn agent(
     capacity: usize,
     warping: bool,
 ) -> CbbaAgent {
-    CbbaAgent::new(AgentConfig {
+    CbbaAgent::new(CbbaConfig {
         id,
         n_agents: n,
         capacity,
@@ -334,7 +334,7 @@ fn dead_agents_lose_their_tasks_and_cannot_be_resurrected_by_relays() {
 
 #[test]
 fn config_validation() {
-    assert!(CbbaAgent::new(AgentConfig {
+    assert!(CbbaAgent::new(CbbaConfig {
         id: 3,
         n_agents: 3,
         capacity: 1,
@@ -343,7 +343,7 @@ fn config_validation() {
         bundle: Default::default(),
     })
     .is_err());
-    assert!(CbbaAgent::new(AgentConfig {
+    assert!(CbbaAgent::new(CbbaConfig {
         id: 0,
         n_agents: 1,
         capacity: 1,
@@ -353,7 +353,7 @@ fn config_validation() {
     })
     .is_err());
     for threads in [0, 257] {
-        let err = CbbaAgent::new(AgentConfig {
+        let err = CbbaAgent::new(CbbaConfig {
             id: 0,
             n_agents: 1,
             capacity: 1,

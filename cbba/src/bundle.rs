@@ -61,3 +61,12 @@ pub struct BundleStats {
     /// (`candidates = solved + pruned`).
     pub pruned: u64,
 }
+
+impl BundleStats {
+    /// Adds `o`'s counts (a team's total from its agents').
+    pub fn add(&mut self, o: &BundleStats) {
+        self.candidates += o.candidates;
+        self.solved += o.solved;
+        self.pruned += o.pruned;
+    }
+}

@@ -27,9 +27,10 @@
 //!
 //! Update: (y_ij, z_ij) ← (y_kj, z_kj). Reset: (y_ij, z_ij) ← (0, none).
 
-/// What the receiver does with its entry for one task.
+/// What the receiver does with its entry (y_ij, z_ij) for one task: named
+/// for the entry so it is not taken for the agent process's `agent::Action`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Action {
+pub enum EntryAction {
     /// Take the sender's bid and winner.
     Update,
     /// Forget the task: no winner, bid 0.
@@ -42,7 +43,7 @@ pub enum Action {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Decision {
     pub row: u8,
-    pub action: Action,
+    pub action: EntryAction,
 }
 
 /// One side's view of one task: bid, winner, and its timestamp vector.
@@ -61,7 +62,7 @@ pub(crate) fn outbids(ya: f64, a: usize, yb: f64, b: usize) -> bool {
 /// Decides receiver `i`'s action on one task given sender `k`'s view.
 /// `i != k`; timestamp slices have one entry per agent.
 pub fn decide(i: usize, k: usize, sender: Side<'_>, receiver: Side<'_>) -> Decision {
-    use Action::*;
+    use EntryAction::*;
     let (sk, si) = (sender.s, receiver.s);
     let newer = |m: usize| sk[m] > si[m];
     let d = |row, action| Decision { row, action };
@@ -129,7 +130,7 @@ pub fn decide(i: usize, k: usize, sender: Side<'_>, receiver: Side<'_>) -> Decis
 
 #[cfg(test)]
 mod tests {
-    use super::Action::*;
+    use super::EntryAction::*;
     use super::*;
 
     // Agents: receiver i = 1, sender k = 2, others m = 0, n = 3.
@@ -167,7 +168,7 @@ mod tests {
         yi: f64,
         tm: T,
         tn: T,
-        want: Action,
+        want: EntryAction,
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -179,7 +180,7 @@ mod tests {
         yi: f64,
         tm: T,
         tn: T,
-        want: Action,
+        want: EntryAction,
     ) -> Row {
         Row {
             row,

@@ -58,7 +58,7 @@
 //! # Driving it
 //!
 //! ```text
-//! let mut a = CbbaAgent::new(AgentConfig::from_scenario(&scenario, id)?)?;
+//! let mut a = CbbaAgent::new(CbbaConfig::from_scenario(&scenario, id)?)?;
 //! let mut scorer = AnyScorer::from_scenario(&scenario, id, None)?;
 //! a.build_bundle(&mut scorer);            send(a.message());
 //! on message m:  if a.handle_message(&m) | a.build_bundle(&mut scorer) { send(a.message()) }
@@ -90,9 +90,9 @@ pub mod sim;
 mod stgcs_scorer;
 mod straight;
 
-pub use agent::{AgentConfig, CbbaAgent, Declined};
+pub use agent::{CbbaAgent, CbbaConfig, Declined};
 pub use bundle::{BundleSettings, BundleStats};
-pub use consensus::{decide, Action, Decision, Side};
+pub use consensus::{decide, Decision, EntryAction, Side};
 pub use message::{digest_of, CbbaMessage, Invalid};
 pub use mission::{mission_duration, CommittedPath};
 pub use scorer::{AnyScorer, Leg, PathEval, Scorer, ScorerStats};

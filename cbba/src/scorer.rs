@@ -62,6 +62,16 @@ pub struct ScorerStats {
     pub speculative: u64,
 }
 
+impl ScorerStats {
+    /// Adds `o`'s counts (a team's total from its agents').
+    pub fn add(&mut self, o: &ScorerStats) {
+        self.solves += o.solves;
+        self.cache_hits += o.cache_hits;
+        self.pruned += o.pruned;
+        self.speculative += o.speculative;
+    }
+}
+
 /// A bid model for one agent: it knows the agent's start and the tasks,
 /// and plans single legs. `Send` so the agent may run it on a blocking thread.
 pub trait Scorer: Send {

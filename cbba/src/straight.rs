@@ -81,7 +81,7 @@ pub struct StraightLineScorer {
 }
 
 impl StraightLineScorer {
-    /// `max_speed` > 0 and weights finite, non-negative.
+    /// `max_speed` > 0 and weights by [`scenario::Weights::validate`].
     pub fn new(
         start: [f64; 3],
         max_speed: f64,
@@ -93,13 +93,10 @@ impl StraightLineScorer {
                 "max_speed must be finite and > 0, got {max_speed}"
             )));
         }
-        for (name, w) in [("time", weights.time), ("distance", weights.distance)] {
-            if !(w.is_finite() && w >= 0.0) {
-                return Err(CbbaError::Settings(format!(
-                    "weights.{name} must be finite and >= 0, got {w}"
-                )));
-            }
-        }
+        // The planner's rule: time may weigh 0 outside a scenario.
+        weights
+            .validate(false)
+            .map_err(|e| CbbaError::Settings(e.to_string()))?;
         Ok(StraightLineScorer {
             start: Departure {
                 position: start,

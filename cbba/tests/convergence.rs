@@ -2,7 +2,7 @@
 //! random instances, topologies, delays and losses (DESIGN.md §9).
 
 use cbba::sim::{adjacency, SimConfig, SimNetwork, SimStatus};
-use cbba::{AgentConfig, CbbaAgent, Scorer, StraightLineScorer};
+use cbba::{CbbaAgent, CbbaConfig, Scorer, StraightLineScorer};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use scenario::{Task, Topology, Weights};
@@ -76,7 +76,7 @@ fn agents(inst: &Instance, warping: bool) -> Vec<CbbaAgent> {
     let n = inst.starts.len();
     (0..n)
         .map(|id| {
-            CbbaAgent::new(AgentConfig {
+            CbbaAgent::new(CbbaConfig {
                 id,
                 n_agents: n,
                 capacity: inst.capacity,

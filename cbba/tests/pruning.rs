@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use cbba::sim::{adjacency, SimConfig, SimNetwork};
 use cbba::{
-    AgentConfig, BundleSettings, BundleStats, CbbaAgent, Leg, PathEval, Scorer, ScorerStats,
+    BundleSettings, BundleStats, CbbaAgent, CbbaConfig, Leg, PathEval, Scorer, ScorerStats,
     StgcsScorer, StraightLineScorer,
 };
 use rand::{Rng, SeedableRng};
@@ -123,7 +123,7 @@ fn straight(inst: &Instance, i: usize) -> StraightLineScorer {
 }
 
 fn agent(inst: &Instance, id: usize, bundle: BundleSettings) -> CbbaAgent {
-    CbbaAgent::new(AgentConfig {
+    CbbaAgent::new(CbbaConfig {
         id,
         n_agents: inst.starts.len(),
         capacity: inst.capacity,
@@ -399,7 +399,7 @@ fn stgcs_first_bundle(
     id: usize,
     bundle: BundleSettings,
 ) -> (CbbaAgent, StgcsScorer) {
-    let mut cfg = AgentConfig::from_scenario(s, id).unwrap();
+    let mut cfg = CbbaConfig::from_scenario(s, id).unwrap();
     cfg.bundle = bundle;
     let mut a = CbbaAgent::new(cfg).unwrap();
     let mut sc = StgcsScorer::from_scenario(s, id, g.clone()).unwrap();

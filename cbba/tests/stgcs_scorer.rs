@@ -2,7 +2,7 @@
 
 use std::sync::Arc;
 
-use cbba::{AgentConfig, CbbaAgent, Scorer, StgcsScorer};
+use cbba::{CbbaAgent, CbbaConfig, Scorer, StgcsScorer};
 use stgcs::{Departure, Target, WorldGraph};
 
 fn exp2() -> scenario::Scenario {
@@ -66,7 +66,7 @@ fn committed_plans_come_from_the_cache_and_match_the_bids() {
     let s = exp2();
     let g = graph(&s);
     let mut sc = scorer(&s, 0, &g);
-    let mut a = CbbaAgent::new(AgentConfig::from_scenario(&s, 0).unwrap()).unwrap();
+    let mut a = CbbaAgent::new(CbbaConfig::from_scenario(&s, 0).unwrap()).unwrap();
     assert!(a.build_bundle(&mut sc));
     assert!(!a.bundle().is_empty() && a.bundle().len() <= 2);
     for &j in a.bundle() {
@@ -112,7 +112,7 @@ fn paper_exp2_distributed_allocation() {
     let g = graph(&s);
     let n = s.agents.len();
     let agents = (0..n)
-        .map(|i| CbbaAgent::new(AgentConfig::from_scenario(&s, i).unwrap()).unwrap())
+        .map(|i| CbbaAgent::new(CbbaConfig::from_scenario(&s, i).unwrap()).unwrap())
         .collect();
     let scorers = (0..n).map(|i| scorer(&s, i, &g)).collect();
     let mut cfg = SimConfig::new(adjacency(&s.comms.topology, n).unwrap(), s.mission.seed);
@@ -215,7 +215,7 @@ fn paper_exp1_single_agent_order_and_verified_trajectory() {
     .unwrap();
     let g = graph(&s);
     let mut sc = scorer(&s, 0, &g);
-    let mut a = CbbaAgent::new(AgentConfig::from_scenario(&s, 0).unwrap()).unwrap();
+    let mut a = CbbaAgent::new(CbbaConfig::from_scenario(&s, 0).unwrap()).unwrap();
     a.build_bundle(&mut sc);
     let names: Vec<&str> = a.path().iter().map(|&j| s.tasks[j].name.as_str()).collect();
     assert_eq!(names, ["East", "West", "North"]);

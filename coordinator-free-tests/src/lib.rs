@@ -22,43 +22,24 @@
 //!
 //! # Getting the binary
 //!
-//! `cbba-agent` belongs to another package, so `CARGO_BIN_EXE_*` is not
-//! available. [`agent_binary`] runs, once per test process,
-//! `$CARGO test --workspace --release --no-run --message-format=json
-//! --manifest-path <workspace>/Cargo.toml` and takes the `cbba-agent`
-//! executable from cargo's artifact messages (so `CARGO_TARGET_DIR` and
-//! freshness are cargo's business, never a guess from `target/`). Why that
-//! command and not `cargo build -p agent`: it resolves features exactly as
-//! the README's `cargo test --workspace --release` does (tokio `test-util`,
-//! `cbba/sim`, ... come from other members' dev-dependencies), so under CI it
-//! is a no-op of a few seconds; `cargo build -p agent` resolves fewer
-//! features and would rebuild tokio, zenoh and everything above them.
-//! (`cbba-agent` is built there because `agent/tests` uses
-//! `CARGO_BIN_EXE_cbba-agent`; if that ever goes, the harness falls back to
-//! `cargo build --release -p agent --bin cbba-agent`.) Verified: a nested
-//! cargo inside a running `cargo test` does not deadlock; cargo releases the
-//! build-directory lock before it runs test binaries. Run alone (`cargo test
-//! -p coordinator-free-tests`), the first test pays for building the
-//! workspace's release tests once. `CBBA_AGENT_BIN=/path` skips all of it.
+//! [`agent_binary`] asks cargo once per test process for the build of
+//! `cargo test --workspace --release --no-run`, with the environment of the
+//! user's shell (module `build`: why, and what cargo adds that is taken off),
+//! so this suite, the README's test command and `scripts/run-mission.sh`
+//! share one build and the nested cargo compiles nothing after the first.
+//! `CBBA_AGENT_BIN=/path` skips cargo.
 //!
 //! # The suite (`tests/missions.rs`, fixtures in `fixtures/`)
 //!
 //! Paper experiments 1 and 2 (ST-GCS bids), ring/line/star/range topologies
-//! of five agents, netem loss 0.3 and 0.5, 200 ms delay with jitter,
-//! duplication 0.2, Gilbert-Elliott bursts, a small ST-GCS world under loss,
-//! a partition that heals and one that never does (status `split`), SIGKILL
-//! mid-auction with and without a restart, a late joiner, a rogue zenoh
-//! publisher, issue 13's forgeries, a 5 s flood at 1000/s with payloads
-//! above 1 MiB (memory from `/proc/<pid>/status`), an agent SIGSTOPped
-//! past the zenoh lease, a second process with a running agent's id, an
-//! agent with another mission's or scenario's config, two runs for
-//! determinism, 20 bad-config/bad-argument cases
-//! (exit 2, message naming the field), and a generated city whose first
-//! bundles take seconds: nobody unreachable with `--split-after` below
-//! them, `--timeout` and SIGTERM honoured mid-solve. Measured on the
-//! 2-core dev box with the binary up to date: 45 tests in 29 s of wall
-//! time (`--test-threads 2`, 15 Dec 2026, before the 14-task city), the
-//! longest missions paper-exp1 (~10 s) and the city (12–20 s).
+//! of five agents, netem loss, delay with jitter, duplication and
+//! Gilbert-Elliott bursts, a partition that heals and one that never does
+//! (status `split`), SIGKILL mid-auction with and without a restart, a late
+//! joiner, a rogue zenoh publisher, forged messages, a flood of oversized
+//! payloads, an agent SIGSTOPped past the zenoh lease, duplicate ids,
+//! another mission's config, determinism, bad configs and arguments (exit 2,
+//! message naming the field), and a generated city whose first bundles
+//! take seconds (`--split-after`, `--timeout` and SIGTERM mid-solve).
 //!
 //! # No hangs, no orphans
 //!
@@ -70,10 +51,14 @@
 //! 2-core machine many concurrent agent processes starve each other's
 //! timers (heartbeats, quiet periods, split detection).
 
+mod build;
 mod check;
 mod observer;
 mod rogue;
 
+pub use build::{
+    agent_binary, cargo_command, run_cargo, shell_env, CargoRun, WORKSPACE_TEST_BUILD,
+};
 pub use check::*;
 pub use observer::Observer;
 pub use rogue::{Credentials, RoguePublisher};
@@ -82,7 +67,7 @@ use agent::AgentResult;
 use scenario::Scenario;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
-use std::sync::{Condvar, Mutex, OnceLock};
+use std::sync::{Condvar, Mutex};
 use std::time::{Duration, Instant};
 
 /// Errors of the harness (anything that stops a test before its checks).
@@ -154,85 +139,6 @@ pub fn target_dir() -> PathBuf {
         .map(PathBuf::from)
         .map(|t| if t.is_relative() { root.join(t) } else { t })
         .unwrap_or_else(|| root.join("target"))
-}
-
-/// The `cbba-agent` binary, built once per test process (see crate docs).
-pub fn agent_binary() -> Result<PathBuf> {
-    static BIN: OnceLock<std::result::Result<PathBuf, String>> = OnceLock::new();
-    BIN.get_or_init(build_agent)
-        .clone()
-        .map_err(HarnessError::Build)
-}
-
-fn build_agent() -> std::result::Result<PathBuf, String> {
-    if let Some(p) = std::env::var_os("CBBA_AGENT_BIN") {
-        let p = PathBuf::from(p);
-        return if p.is_file() {
-            Ok(p)
-        } else {
-            Err(format!("CBBA_AGENT_BIN={} is not a file", p.display()))
-        };
-    }
-    let t0 = Instant::now();
-    // Exactly the units of the README's `cargo test --workspace --release`
-    // (same feature unification, dev-dependencies included): a no-op there.
-    let ws = ["test", "--workspace", "--release", "--no-run"];
-    let bin = match cargo_artifact(&ws)? {
-        Some(b) => b,
-        // agent has no integration test that needs the binary: build it alone.
-        None => cargo_artifact(&["build", "--release", "-p", "agent", "--bin", "cbba-agent"])?
-            .ok_or_else(|| "cargo built no cbba-agent executable".to_string())?,
-    };
-    eprintln!(
-        "cfst: cbba-agent ready after {:.1} s: {}",
-        t0.elapsed().as_secs_f64(),
-        bin.display()
-    );
-    Ok(bin)
-}
-
-/// Runs `$CARGO <args> --message-format=json` on the workspace and returns
-/// the `cbba-agent` executable it produced (fresh or up to date), if any.
-fn cargo_artifact(args: &[&str]) -> std::result::Result<Option<PathBuf>, String> {
-    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-    let out = Command::new(&cargo)
-        .args(args)
-        .arg("--message-format=json")
-        .arg("--manifest-path")
-        .arg(workspace_root().join("Cargo.toml"))
-        .stdin(Stdio::null())
-        .output()
-        .map_err(|e| format!("cannot run {}: {e}", Path::new(&cargo).display()))?;
-    // Kept for post-mortems: what the nested cargo compiled and why it took long.
-    let log = target_dir().join("tmp").join("cfst-nested-cargo.log");
-    let _ = std::fs::create_dir_all(target_dir().join("tmp"));
-    let _ = std::fs::write(&log, &out.stderr);
-    if !out.status.success() {
-        let err = String::from_utf8_lossy(&out.stderr);
-        let tail: Vec<&str> = err.lines().rev().take(30).collect();
-        return Err(format!(
-            "cargo {}: {}:\n{}",
-            args.join(" "),
-            out.status,
-            tail.into_iter().rev().collect::<Vec<_>>().join("\n")
-        ));
-    }
-    let mut found = None;
-    for line in String::from_utf8_lossy(&out.stdout).lines() {
-        let Ok(v) = serde_json::from_str::<serde_json::Value>(line) else {
-            continue;
-        };
-        let is_bin = v["reason"] == "compiler-artifact"
-            && v["target"]["name"] == "cbba-agent"
-            && v["profile"]["test"] == false
-            && v["target"]["kind"]
-                .as_array()
-                .is_some_and(|k| k.iter().any(|x| x == "bin"));
-        if let (true, Some(exe)) = (is_bin, v["executable"].as_str()) {
-            found = Some(PathBuf::from(exe));
-        }
-    }
-    Ok(found.filter(|p| p.is_file()))
 }
 
 /// `n` listen ports below the ephemeral range: the workspace's one

@@ -3,11 +3,14 @@
 //! The mission report ([`crate::summarize`]) and the coordinator-free tests
 //! both judge runs with it.
 
-use crate::summary::{verify_agent, AgentVerification, Verification, SEPARATION_STEP_S};
 use crate::traj::{min_separation, Separation, Trajectory};
+use crate::verify::{verify_agent, AgentVerification, Verification};
 use cbba_results::AgentResult;
 use scenario::Scenario;
 use std::collections::{BTreeMap, BTreeSet};
+
+/// Time step of the inter-agent separation check (s).
+pub const SEPARATION_STEP_S: f64 = 0.01;
 
 /// What [`check`] found.
 #[derive(Debug, Clone, PartialEq)]
@@ -33,8 +36,8 @@ pub struct Invariants {
     pub per_agent: BTreeMap<usize, AgentVerification>,
     /// Closest approach of two agents (reported, not judged).
     pub separation: Option<Separation>,
-    /// The agreed view per task: (winner, bid) of the first result.
-    pub view: Vec<(Option<usize>, Option<f64>)>,
+    /// The agreed view, one entry per task in scenario order.
+    pub view: Vec<AgreedTask>,
     /// Task name → committed arrival.
     pub arrival_of: BTreeMap<String, f64>,
     /// Task name → the agent whose path holds it (the first, in id order,
@@ -56,150 +59,261 @@ impl Invariants {
     }
 }
 
+/// One task as the first present agent sees it (with disagreement the
+/// table still shows something, and `agreed` says not to trust it).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AgreedTask {
+    /// Its winner, `None` when nobody won it (or nobody is present).
+    pub winner: Option<usize>,
+    /// The winning bid, `None` without a present agent.
+    pub bid: Option<f64>,
+}
+
+/// Problems and notes in the order they are found.
+#[derive(Debug, Default)]
+pub(crate) struct Findings {
+    /// Failed invariants, in words.
+    pub problems: Vec<String>,
+    /// Facts that fail nothing.
+    pub notes: Vec<String>,
+}
+
 /// Checks the results of the agents that should agree (`alive`, e.g. the
 /// survivors, or one side of a partition). `absent` are the agents that
 /// should hold nothing (killed, or beyond a partition).
 pub fn check(scenario: &Scenario, alive: &[&AgentResult], absent: &BTreeSet<usize>) -> Invariants {
-    let mut problems = Vec::new();
-    let mut notes = Vec::new();
-    let mut per_agent = BTreeMap::new();
-    let mut agreed = !alive.is_empty();
-    if let Some(first) = alive.first() {
-        for r in &alive[1..] {
-            if r.digest != first.digest {
-                agreed = false;
-                problems.push(format!(
-                    "disagreement: agent {} has digest {}, agent {} has {}",
-                    first.id, first.digest, r.id, r.digest
-                ));
-            } else if !same_views(first, r) {
-                agreed = false;
-                problems.push(format!(
-                    "disagreement: agents {} and {} have equal digests but different task views",
-                    first.id, r.id
-                ));
-            }
-        }
-        for r in alive {
-            if r.tasks.len() != scenario.tasks.len()
-                || r.tasks
-                    .iter()
-                    .zip(&scenario.tasks)
-                    .any(|(v, t)| v.task != t.name)
-            {
-                agreed = false;
-                problems.push(format!(
-                    "agent {}: its task view does not list the scenario's {} tasks in order",
-                    r.id,
-                    scenario.tasks.len()
-                ));
-            }
+    let mut found = Findings::default();
+    let agreed = agreement(scenario, alive, &mut found);
+    let view = agreed_view(scenario, alive);
+    let held = holdings(scenario, alive, &view, &mut found);
+    // A task in two paths first: two vehicles would serve it.
+    let double = double_assignment_problems(scenario, &held.double_assigned);
+    found.problems.splice(0..0, double);
+    let wins_held = won_tasks_are_held(scenario, alive, absent, &view, &mut found);
+    let completeness = completeness(scenario, alive, absent, &view, &mut found);
+    let verified = verification(scenario, alive, &mut found);
+    let separation = separation(scenario, alive, &mut found);
+    Invariants {
+        agreed,
+        conflict_free: held.conflict_free && held.double_assigned.is_empty() && wins_held,
+        complete: completeness.complete,
+        unassigned: completeness.unassigned,
+        completed: held.holder.len(),
+        verification: verified.total,
+        per_agent: verified.per_agent,
+        separation,
+        view,
+        arrival_of: held.arrival_of,
+        holder: held.holder,
+        double_assigned: held.double_assigned,
+        problems: found.problems,
+        notes: found.notes,
+    }
+}
+
+/// Equal digests, equal task views, and every view listing the scenario's
+/// tasks in order.
+fn agreement(scenario: &Scenario, alive: &[&AgentResult], found: &mut Findings) -> bool {
+    let Some(first) = alive.first() else {
+        return false;
+    };
+    let mut agreed = true;
+    for r in &alive[1..] {
+        if r.digest != first.digest {
+            agreed = false;
+            found.problems.push(format!(
+                "disagreement: agent {} has digest {}, agent {} has {}",
+                first.id, first.digest, r.id, r.digest
+            ));
+        } else if !same_views(first, r) {
+            agreed = false;
+            found.problems.push(format!(
+                "disagreement: agents {} and {} have equal digests but different task views",
+                first.id, r.id
+            ));
         }
     }
-
-    // The agreed view (the first survivor's; with disagreement the table
-    // still shows something, and `agreed` says not to trust it).
-    let view: Vec<(Option<usize>, Option<f64>)> = (0..scenario.tasks.len())
-        .map(|j| {
-            alive
-                .first()
-                .and_then(|r| r.tasks.get(j))
-                .map_or((None, None), |v| (v.winner, Some(v.bid)))
-        })
-        .collect();
-
-    // Conflicts.
-    let mut conflict_free = true;
-    let mut holder: BTreeMap<String, usize> = BTreeMap::new();
-    let mut holders: BTreeMap<String, Vec<usize>> = BTreeMap::new();
-    let mut arrival_of: BTreeMap<String, f64> = BTreeMap::new();
     for r in alive {
-        let cap = scenario.agents[r.id].capacity;
-        if r.bundle.len() > cap {
-            conflict_free = false;
-            problems.push(format!(
-                "conflict: agent {} holds {} tasks, capacity {cap}",
+        let in_order = r.tasks.len() == scenario.tasks.len()
+            && (r.tasks.iter().zip(&scenario.tasks)).all(|(v, t)| v.task == t.name);
+        if !in_order {
+            agreed = false;
+            found.problems.push(format!(
+                "agent {}: its task view does not list the scenario's {} tasks in order",
                 r.id,
-                r.bundle.len()
+                scenario.tasks.len()
             ));
         }
-        let (mut b, mut p) = (r.bundle.clone(), r.path.clone());
-        b.sort();
-        p.sort();
-        if b != p {
-            conflict_free = false;
-            problems.push(format!(
-                "conflict: agent {} path {:?} is not a reordering of its bundle {:?}",
-                r.id, r.path, r.bundle
-            ));
-        }
+    }
+    agreed
+}
+
+/// The first present agent's view of every task.
+fn agreed_view(scenario: &Scenario, alive: &[&AgentResult]) -> Vec<AgreedTask> {
+    (0..scenario.tasks.len())
+        .map(|j| {
+            let v = alive.first().and_then(|r| r.tasks.get(j));
+            AgreedTask {
+                winner: v.and_then(|v| v.winner),
+                bid: v.map(|v| v.bid),
+            }
+        })
+        .collect()
+}
+
+/// Who holds which task, from the present agents' paths.
+struct Holdings {
+    /// Bundles within capacity, paths a reordering of bundles, no unknown
+    /// task or task twice in a path, every task in a path won by its agent.
+    conflict_free: bool,
+    /// Task → the first agent (by id) whose path holds it.
+    holder: BTreeMap<String, usize>,
+    /// Task → its arrival in that agent's path.
+    arrival_of: BTreeMap<String, f64>,
+    /// Tasks in two or more paths → those agents.
+    double_assigned: BTreeMap<String, Vec<usize>>,
+}
+
+fn holdings(
+    scenario: &Scenario,
+    alive: &[&AgentResult],
+    view: &[AgreedTask],
+    found: &mut Findings,
+) -> Holdings {
+    let mut conflict_free = true;
+    let mut holder = BTreeMap::new();
+    let mut holders: BTreeMap<String, Vec<usize>> = BTreeMap::new();
+    let mut arrival_of = BTreeMap::new();
+    for r in alive {
+        conflict_free &= bundle_fits(scenario, r, found);
         for (task, &t) in r.path.iter().zip(&r.arrivals) {
             let Some(j) = scenario.task_index(task) else {
                 conflict_free = false;
-                problems.push(format!("agent {}: path has unknown task `{task}`", r.id));
+                (found.problems).push(format!("agent {}: path has unknown task `{task}`", r.id));
                 continue;
             };
             let agents = holders.entry(task.clone()).or_default();
             if agents.contains(&r.id) {
                 conflict_free = false;
-                problems.push(format!("conflict: `{task}` twice in agent {}'s path", r.id));
+                (found.problems).push(format!("conflict: `{task}` twice in agent {}'s path", r.id));
             } else {
                 agents.push(r.id);
             }
             holder.entry(task.clone()).or_insert(r.id);
             arrival_of.entry(task.clone()).or_insert(t);
-            if view[j].0 != Some(r.id) {
+            if view[j].winner != Some(r.id) {
                 conflict_free = false;
-                problems.push(format!(
+                found.problems.push(format!(
                     "conflict: `{task}` is in agent {}'s path but the agreed winner is {}",
                     r.id,
-                    view[j].0.map_or("nobody".into(), |w| format!("agent {w}"))
+                    view[j]
+                        .winner
+                        .map_or("nobody".into(), |w| format!("agent {w}"))
                 ));
             }
         }
     }
-    // A task in two paths first: two vehicles would serve it.
-    let double_assigned: BTreeMap<String, Vec<usize>> =
-        holders.into_iter().filter(|(_, a)| a.len() > 1).collect();
-    let mut double = Vec::new();
-    for (task, agents) in &double_assigned {
-        conflict_free = false;
-        double.push(format!(
-            "conflict: `{task}` in the paths of agents {} ({}): not a valid plan",
-            and_list(agents.iter().map(|a| a.to_string())),
-            agents
-                .iter()
-                .map(|&a| scenario.agents.get(a).map_or("?", |x| x.name.as_str()))
-                .collect::<Vec<_>>()
-                .join(", ")
+    Holdings {
+        conflict_free,
+        holder,
+        arrival_of,
+        double_assigned: holders.into_iter().filter(|(_, a)| a.len() > 1).collect(),
+    }
+}
+
+/// The bundle is within capacity and the path is a reordering of it.
+fn bundle_fits(scenario: &Scenario, r: &AgentResult, found: &mut Findings) -> bool {
+    let mut fits = true;
+    let cap = scenario.agents[r.id].capacity;
+    if r.bundle.len() > cap {
+        fits = false;
+        found.problems.push(format!(
+            "conflict: agent {} holds {} tasks, capacity {cap}",
+            r.id,
+            r.bundle.len()
         ));
     }
-    problems.splice(0..0, double);
-    for (j, t) in scenario.tasks.iter().enumerate() {
-        if let Some(w) = view[j].0 {
-            let in_path = alive.iter().any(|r| r.id == w && r.path.contains(&t.name));
-            if !absent.contains(&w) && alive.iter().any(|r| r.id == w) && !in_path {
-                conflict_free = false;
-                problems.push(format!(
-                    "conflict: agent {w} won `{}` but it is not in its path",
-                    t.name
-                ));
-            }
+    let (mut b, mut p) = (r.bundle.clone(), r.path.clone());
+    b.sort();
+    p.sort();
+    if b != p {
+        fits = false;
+        found.problems.push(format!(
+            "conflict: agent {} path {:?} is not a reordering of its bundle {:?}",
+            r.id, r.path, r.bundle
+        ));
+    }
+    fits
+}
+
+/// One line per task in two or more paths, naming the agents.
+fn double_assignment_problems(
+    scenario: &Scenario,
+    double_assigned: &BTreeMap<String, Vec<usize>>,
+) -> Vec<String> {
+    (double_assigned.iter())
+        .map(|(task, agents)| {
+            format!(
+                "conflict: `{task}` in the paths of agents {} ({}): not a valid plan",
+                and_list(agents.iter().map(|a| a.to_string())),
+                agents
+                    .iter()
+                    .map(|&a| scenario.agents.get(a).map_or("?", |x| x.name.as_str()))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        })
+        .collect()
+}
+
+/// Every task won by a present agent is in that agent's path.
+fn won_tasks_are_held(
+    scenario: &Scenario,
+    alive: &[&AgentResult],
+    absent: &BTreeSet<usize>,
+    view: &[AgreedTask],
+    found: &mut Findings,
+) -> bool {
+    let mut held = true;
+    for (t, w) in scenario.tasks.iter().zip(view) {
+        let Some(w) = w.winner else { continue };
+        let in_path = alive.iter().any(|r| r.id == w && r.path.contains(&t.name));
+        if !absent.contains(&w) && alive.iter().any(|r| r.id == w) && !in_path {
+            held = false;
+            found.problems.push(format!(
+                "conflict: agent {w} won `{}` but it is not in its path",
+                t.name
+            ));
         }
     }
+    held
+}
 
-    // Completeness.
+/// What [`completeness`] found.
+struct Completeness {
+    /// No task held by an absent agent, no task left over that could have
+    /// been taken.
+    complete: bool,
+    /// Tasks nobody won, in scenario order.
+    unassigned: Vec<String>,
+}
+
+/// No task is still won by an absent agent, and a task nobody won is a
+/// failure only while some present agent had room for it.
+fn completeness(
+    scenario: &Scenario,
+    alive: &[&AgentResult],
+    absent: &BTreeSet<usize>,
+    view: &[AgreedTask],
+    found: &mut Findings,
+) -> Completeness {
     let mut complete = true;
-    let spare: usize = alive
-        .iter()
-        .map(|r| scenario.agents[r.id].capacity.saturating_sub(r.path.len()))
-        .sum();
     let mut unassigned = Vec::new();
-    for (j, t) in scenario.tasks.iter().enumerate() {
-        match view[j].0 {
+    for (t, w) in scenario.tasks.iter().zip(view) {
+        match w.winner {
             Some(w) if absent.contains(&w) => {
                 complete = false;
-                problems.push(format!(
+                found.problems.push(format!(
                     "incomplete: `{}` is still assigned to killed agent {w}",
                     t.name
                 ));
@@ -209,83 +323,75 @@ pub fn check(scenario: &Scenario, alive: &[&AgentResult], absent: &BTreeSet<usiz
         }
     }
     if !unassigned.is_empty() && !alive.is_empty() {
-        if spare > 0 {
-            // A greedy auction fills bundles in bid order: a task left
-            // over is no fault when every survivor with room has no
-            // feasible, or no profitable, insertion for it (each says so
-            // in its result file).
-            let roomy: Vec<&AgentResult> = (alive.iter().copied())
-                .filter(|r| r.path.len() < scenario.agents[r.id].capacity)
-                .collect();
-            let (declined, open): (Vec<String>, Vec<String>) = unassigned
-                .iter()
-                .cloned()
-                .partition(|t| (roomy.iter()).all(|r| r.declined.iter().any(|d| d.task == *t)));
-            if !declined.is_empty() {
-                let ids: Vec<String> = roomy.iter().map(|r| r.id.to_string()).collect();
-                notes.push(format!(
-                    "declined: {} unassigned; every survivor with room ({} {}) has no feasible or profitable insertion for it",
-                    declined.join(", "),
-                    if ids.len() == 1 { "agent" } else { "agents" },
-                    ids.join(", ")
-                ));
-            }
-            if !open.is_empty() {
-                complete = false;
-                problems.push(format!(
-                    "incomplete: {} unassigned while survivors had {spare} free bundle slots",
-                    open.join(", ")
-                ));
-            }
-        } else {
-            notes.push(format!(
-                "capacity-limited: {} unassigned, every survivor's bundle is full",
-                unassigned.join(", ")
-            ));
-        }
+        complete &= leftovers(scenario, alive, &unassigned, found);
     }
+    Completeness {
+        complete,
+        unassigned,
+    }
+}
 
-    // Verification.
-    let mut ver = Verification {
-        ok: true,
-        collision_free: true,
-        speed_ok: true,
-        in_bounds: true,
-        horizon_ok: true,
-        rendezvous_ok: true,
-        start_ok: true,
-        bids_match: true,
-        legs_consistent: true,
-        min_clearance_m: None,
-        max_speed_seen: 0.0,
-        trajectories: 0,
-    };
-    let mut trajs = Vec::new();
-    let mut radii = Vec::new();
+/// Tasks nobody won: fine when every survivor's bundle is full (a note),
+/// or when every survivor with room declined them; a failure otherwise.
+fn leftovers(
+    scenario: &Scenario,
+    alive: &[&AgentResult],
+    unassigned: &[String],
+    found: &mut Findings,
+) -> bool {
+    let room = |r: &AgentResult| scenario.agents[r.id].capacity.saturating_sub(r.path.len());
+    let spare: usize = alive.iter().map(|r| room(r)).sum();
+    if spare == 0 {
+        found.notes.push(format!(
+            "capacity-limited: {} unassigned, every survivor's bundle is full",
+            unassigned.join(", ")
+        ));
+        return true;
+    }
+    // A greedy auction fills bundles in bid order: a task left over is no
+    // fault when every survivor with room has no feasible, or no
+    // profitable, insertion for it (each says so in its result file).
+    let roomy: Vec<&AgentResult> = (alive.iter().copied()).filter(|r| room(r) > 0).collect();
+    let (declined, open): (Vec<String>, Vec<String>) = (unassigned.iter().cloned())
+        .partition(|t| (roomy.iter()).all(|r| r.declined.iter().any(|d| d.task == *t)));
+    if !declined.is_empty() {
+        let ids: Vec<String> = roomy.iter().map(|r| r.id.to_string()).collect();
+        found.notes.push(format!(
+            "declined: {} unassigned; every survivor with room ({} {}) has no feasible or profitable insertion for it",
+            declined.join(", "),
+            if ids.len() == 1 { "agent" } else { "agents" },
+            ids.join(", ")
+        ));
+    }
+    if !open.is_empty() {
+        found.problems.push(format!(
+            "incomplete: {} unassigned while survivors had {spare} free bundle slots",
+            open.join(", ")
+        ));
+    }
+    open.is_empty()
+}
+
+/// What [`verification`] found.
+struct Verified {
+    /// All trajectories together.
+    total: Verification,
+    /// Each verified trajectory, by agent id.
+    per_agent: BTreeMap<usize, AgentVerification>,
+}
+
+/// Every present agent's trajectory that has a leg or a task.
+fn verification(scenario: &Scenario, alive: &[&AgentResult], found: &mut Findings) -> Verified {
+    let mut total = Verification::none_yet();
+    let mut per_agent = BTreeMap::new();
     for r in alive {
-        let start = scenario.agents[r.id].start;
-        trajs.push(Trajectory::from_result(r, start));
-        radii.push(scenario.agents[r.id].radius);
         if r.legs.is_empty() && r.path.is_empty() {
             continue;
         }
         let v = verify_agent(scenario, r);
-        ver.trajectories += 1;
-        ver.collision_free &= v.collision_free;
-        ver.speed_ok &= v.speed_ok;
-        ver.in_bounds &= v.in_bounds;
-        ver.horizon_ok &= v.horizon_ok;
-        ver.rendezvous_ok &= v.rendezvous_ok;
-        ver.start_ok &= v.start_ok;
-        ver.bids_match &= v.bids_match;
-        ver.legs_consistent &= v.legs_consistent;
-        ver.max_speed_seen = ver.max_speed_seen.max(v.max_speed_seen);
-        if let Some(c) = v.min_clearance_m {
-            ver.min_clearance_m = Some(ver.min_clearance_m.map_or(c, |m: f64| m.min(c)));
-        }
+        total.include(&v);
         if !v.ok {
-            ver.ok = false;
-            problems.push(format!(
+            found.problems.push(format!(
                 "verification failed for agent {}: {}",
                 r.id,
                 v.violations
@@ -296,32 +402,28 @@ pub fn check(scenario: &Scenario, alive: &[&AgentResult], absent: &BTreeSet<usiz
         }
         per_agent.insert(r.id, v);
     }
-    let separation = min_separation(&trajs, &radii, SEPARATION_STEP_S);
-    if let Some(s) = &separation {
-        if !s.ok {
-            notes.push(format!(
-                "agents {} and {} come within {:.2} m at t = {:.2} s (radii sum {:.2} m): not deconflicted",
-                s.agents[0], s.agents[1], s.min_distance_m, s.time_s, s.required_m
-            ));
-        }
-    }
+    Verified { total, per_agent }
+}
 
-    Invariants {
-        agreed,
-        conflict_free,
-        complete,
-        unassigned,
-        completed: holder.len(),
-        verification: ver,
-        per_agent,
-        separation,
-        view,
-        arrival_of,
-        holder,
-        double_assigned,
-        problems,
-        notes,
+/// The closest approach of two present agents (a note when closer than
+/// their radii: CBBA+ST-GCS does not deconflict agents).
+fn separation(
+    scenario: &Scenario,
+    alive: &[&AgentResult],
+    found: &mut Findings,
+) -> Option<Separation> {
+    let trajs: Vec<Trajectory> = (alive.iter())
+        .map(|r| Trajectory::from_result(r, scenario.agents[r.id].start))
+        .collect();
+    let radii: Vec<f64> = alive.iter().map(|r| scenario.agents[r.id].radius).collect();
+    let separation = min_separation(&trajs, &radii, SEPARATION_STEP_S);
+    if let Some(s) = separation.as_ref().filter(|s| !s.ok) {
+        found.notes.push(format!(
+            "agents {} and {} come within {:.2} m at t = {:.2} s (radii sum {:.2} m): not deconflicted",
+            s.agents[0], s.agents[1], s.min_distance_m, s.time_s, s.required_m
+        ));
     }
+    separation
 }
 
 /// "0 and 1", "0, 1 and 2".

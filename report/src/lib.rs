@@ -43,15 +43,18 @@
 
 mod check;
 mod error;
+mod files;
 mod plot;
 mod scale;
 mod summary;
 mod sweep;
 mod table;
 mod traj;
+mod verify;
 
-pub use check::{check, Invariants};
+pub use check::{check, AgreedTask, Invariants, SEPARATION_STEP_S};
 pub use error::{ReportError, Result};
+pub use files::{agent_file_path, read_agent_file, AgentFile};
 pub use plot::{agent_colour, clip_rect, clip_segment, convex_hull, draw_all};
 pub use scale::{
     groups as scale_groups, markdown as scale_markdown, median, plot as plot_scale, read_scale_run,
@@ -59,9 +62,8 @@ pub use scale::{
     SCALE_CSV_HEADER,
 };
 pub use summary::{
-    agent_file_path, read_agent_file, summarize, summarize_dir, verify_agent, AgentFile,
-    AgentSummary, AgentVerification, DoubleAssignment, Outcome, RunInfo, Summary, TaskSummary,
-    Verification, SEPARATION_STEP_S,
+    summarize, summarize_dir, AgentSummary, DoubleAssignment, Outcome, RunInfo, Summary,
+    TaskSummary,
 };
 pub use sweep::{
     parse_run_name, plot as plot_sweep, read_run, read_runs, render as render_sweep,
@@ -69,6 +71,7 @@ pub use sweep::{
 };
 pub use table::render as render_table;
 pub use traj::{bezier, min_separation, Separation, Trajectory};
+pub use verify::{verify_agent, AgentVerification, TrajectoryChecks, Verification};
 
 /// The trajectories of the survivors with a usable result (for pictures).
 pub fn trajectories(

@@ -7,6 +7,8 @@
 //! cbba-report scale --out DIR [--title T] [--svg FILE] RUN_DIR...
 //! cbba-report info --config FILE [--netem SPEC]
 //! cbba-report free-ports N
+//! cbba-report replay DIR [--config FILE] [--out FILE]
+//! cbba-report mcap DIR [--config FILE] [--out FILE] [--rate HZ]
 //! ```
 //!
 //! Exit codes: 0 the run is ok (or the subcommand succeeded), 1 the mission
@@ -102,6 +104,35 @@ enum Command {
     FreePorts {
         #[arg(value_name = "N")]
         n: usize,
+    },
+    /// Write one self-contained HTML page that replays the run in 3D with a
+    /// timeline, opening without a network (docs/replay.md).
+    Replay {
+        /// The run's output folder (holds agent-<id>.json).
+        #[arg(value_name = "DIR")]
+        dir: PathBuf,
+        /// The scenario the agents ran [default: configs/<mission>.toml].
+        #[arg(long, value_name = "FILE")]
+        config: Option<PathBuf>,
+        /// Where to write the page [default: DIR/replay.html].
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
+    },
+    /// Export the run as MCAP with Foxglove schemas, for Foxglove or
+    /// Lichtblick (topics in docs/mcap.md).
+    Mcap {
+        /// The run's output folder (holds agent-<id>.json).
+        #[arg(value_name = "DIR")]
+        dir: PathBuf,
+        /// The scenario the agents ran [default: configs/<mission>.toml].
+        #[arg(long, value_name = "FILE")]
+        config: Option<PathBuf>,
+        /// Where to write the file [default: DIR/mission.mcap].
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
+        /// Ticks per second of mission time for poses and moving things.
+        #[arg(long, value_name = "HZ", default_value_t = viewer::McapSettings::default().rate_hz)]
+        rate: f64,
     },
 }
 
@@ -261,6 +292,37 @@ fn run(cli: Cli) -> report::Result<ExitCode> {
                 println!("{p}");
             }
             Ok(ExitCode::SUCCESS)
+        }
+        Command::Replay { dir, config, out } => Ok(viewer_outcome(
+            "replay",
+            viewer::replay_dir(&dir, config.as_deref(), out.as_deref()),
+        )),
+        Command::Mcap {
+            dir,
+            config,
+            out,
+            rate,
+        } => {
+            let settings = viewer::McapSettings { rate_hz: rate };
+            Ok(viewer_outcome(
+                "mcap",
+                viewer::mcap_dir(&dir, config.as_deref(), out.as_deref(), &settings),
+            ))
+        }
+    }
+}
+
+/// Prints what a viewer subcommand wrote, or its error: exit 2 for bad
+/// input, 1 for a failed write.
+fn viewer_outcome(what: &str, written: viewer::Result<PathBuf>) -> ExitCode {
+    match written {
+        Ok(path) => {
+            println!("{what}: {}", path.display());
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("cbba-report: {what}: {e}");
+            ExitCode::from(if e.is_usage() { 2 } else { 1 })
         }
     }
 }

@@ -116,6 +116,25 @@ where
         .map_err(|x| x.to_string())
 }
 
+/// A line two pixels wide with its legend entry (every chart's series).
+pub(crate) fn labelled_line<'a, DB, CT>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    points: Vec<(f64, f64)>,
+    colour: RGBColor,
+    label: impl Into<String>,
+) -> std::result::Result<(), String>
+where
+    DB: DrawingBackend + 'a,
+    CT: CoordTranslate<From = (f64, f64)>,
+{
+    chart
+        .draw_series(LineSeries::new(points, colour.stroke_width(2)))
+        .map_err(|x| x.to_string())?
+        .label(label)
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
+    Ok(())
+}
+
 /// Red crosses for failed runs, with a legend entry (nothing if none).
 pub(crate) fn failures<'a, DB, CT>(
     chart: &mut ChartContext<'a, DB, CT>,
@@ -139,6 +158,11 @@ where
         .label(label)
         .legend(|(x, y)| Cross::new((x + 10, y), 5, RED.stroke_width(2)));
     Ok(())
+}
+
+/// Agent `id`'s name in the legends (empty for an id the scenario lacks).
+fn agent_name(s: &Scenario, id: usize) -> String {
+    s.agents.get(id).map_or(String::new(), |x| x.name.clone())
 }
 
 const AXIS: [&str; 3] = ["x (m)", "y (m)", "z (m)"];
@@ -313,19 +337,9 @@ fn draw_projection(
     // Trajectories.
     for tr in trajs {
         let colour = agent_colour(tr.agent);
-        let name = s
-            .agents
-            .get(tr.agent)
-            .map_or(String::new(), |x| x.name.clone());
         let mut pts: Vec<(f64, f64)> = vec![(tr.start[a], tr.start[b])];
         pts.extend(tr.polyline(40).iter().map(|p| (p[a], p[b])));
-        chart
-            .draw_series(LineSeries::new(pts, colour.stroke_width(2)))
-            .map_err(&e)?
-            .label(name)
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
-            });
+        labelled_line(&mut chart, pts, colour, agent_name(s, tr.agent)).map_err(perr(path))?;
         chart
             .draw_series(PointSeries::of_element(
                 [(tr.start[a], tr.start[b])],
@@ -446,10 +460,6 @@ fn draw_space_time(
     }
     for tr in trajs {
         let colour = agent_colour(tr.agent);
-        let name = s
-            .agents
-            .get(tr.agent)
-            .map_or(String::new(), |x| x.name.clone());
         let mut pts: Vec<(f64, f64)> = vec![(0.0, tr.start[k])];
         pts.extend(tr.polyline(40).iter().map(|p| (p[3], p[k])));
         if let Some(&(t, x)) = pts.last() {
@@ -458,13 +468,7 @@ fn draw_space_time(
                 pts.push((horizon, x));
             }
         }
-        chart
-            .draw_series(LineSeries::new(pts, colour.stroke_width(2)))
-            .map_err(&e)?
-            .label(name)
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
-            });
+        labelled_line(&mut chart, pts, colour, agent_name(s, tr.agent)).map_err(perr(path))?;
         if let Some(a_sum) = summary.agents.get(tr.agent) {
             for (task, at) in a_sum.path.iter().zip(&a_sum.arrivals) {
                 let p = tr.position_at(*at);

@@ -13,19 +13,23 @@ use crate::summary::{Outcome, Summary};
 use crate::sweep::csv_field;
 use crate::table::{columns, yes};
 use crate::{ReportError, Result};
+use cbba_results::Counters;
 use plotters::prelude::*;
 use std::collections::BTreeMap;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
-/// One mission run.
-#[derive(Debug, Clone, PartialEq)]
+/// One mission run; a run without a usable summary is the default row
+/// (zeros, nothing known, not ok) with its folder, name and reason.
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct ScaleRun {
     /// The run folder.
     pub dir: PathBuf,
     /// `[mission] name` (the folder name when there is no summary).
     pub mission: String,
+    /// Agents in the scenario (0 without a summary).
     pub agents: usize,
+    /// Tasks in the scenario (0 without a summary).
     pub tasks: usize,
     /// 1-minute load average at launch (`<dir>/loadavg`), when recorded.
     pub load1: Option<f64>,
@@ -35,17 +39,15 @@ pub struct ScaleRun {
     pub agreement_time_s: Option<f64>,
     /// Last change of any agent's state (s after its start).
     pub convergence_time_s: Option<f64>,
-    /// Median and largest first-bundle time over the agents that built one.
+    /// Median first-bundle time over the agents that built one.
     pub first_bundle_median_s: Option<f64>,
+    /// Largest first-bundle time over the agents that built one.
     pub first_bundle_max_s: Option<f64>,
-    pub gcs_solves: u64,
-    pub cache_hits: u64,
-    pub bid_candidates: u64,
-    pub bid_solved: u64,
-    pub bid_pruned: u64,
-    pub messages_sent: u64,
+    /// The team's counters (the summary's sums).
+    pub counters: Counters,
     /// Every survivor ended with status done.
     pub all_done: bool,
+    /// The summary's verdicts on agreement, conflicts and verification.
     pub agreed: bool,
     pub conflict_free: bool,
     pub verified: bool,
@@ -91,12 +93,7 @@ pub fn run_from_summary(dir: &Path, s: &Summary, load1: Option<f64>) -> ScaleRun
         convergence_time_s: s.convergence_time_s,
         first_bundle_median_s: median(firsts.clone()),
         first_bundle_max_s: firsts.into_iter().reduce(f64::max),
-        gcs_solves: s.gcs_solves,
-        cache_hits: s.cache_hits,
-        bid_candidates: s.bid_candidates,
-        bid_solved: s.bid_solved,
-        bid_pruned: s.bid_pruned,
-        messages_sent: s.messages_sent,
+        counters: s.counters.clone(),
         all_done,
         agreed: s.agreed,
         conflict_free: s.conflict_free,
@@ -133,27 +130,9 @@ pub fn read_scale_run(dir: &Path) -> ScaleRun {
         ScaleRun {
             dir: dir.to_path_buf(),
             mission: name,
-            agents: 0,
-            tasks: 0,
             load1,
-            wall_time_s: None,
-            agreement_time_s: None,
-            convergence_time_s: None,
-            first_bundle_median_s: None,
-            first_bundle_max_s: None,
-            gcs_solves: 0,
-            cache_hits: 0,
-            bid_candidates: 0,
-            bid_solved: 0,
-            bid_pruned: 0,
-            messages_sent: 0,
-            all_done: false,
-            agreed: false,
-            conflict_free: false,
-            verified: false,
-            completed: 0,
-            ok: false,
             reason,
+            ..ScaleRun::default()
         }
     };
     match std::fs::read_to_string(&path) {
@@ -170,18 +149,25 @@ pub fn read_scale_run(dir: &Path) -> ScaleRun {
 /// many runs were ok.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ScaleGroup {
+    /// The runs' mission name.
     pub mission: String,
+    /// Its size, the largest any run reported (0 when none had a summary).
     pub agents: usize,
     pub tasks: usize,
+    /// Runs of this mission, and how many of them were ok.
     pub runs: usize,
     pub ok_runs: usize,
+    /// Median load average at launch.
     pub load1: Option<f64>,
+    /// Median wall time (s).
     pub wall_time_s: Option<f64>,
     /// Range of the wall times (min, max) over the runs.
     pub wall_range_s: Option<(f64, f64)>,
+    /// Medians of the runs' agreement and first-bundle times (s).
     pub agreement_time_s: Option<f64>,
     pub first_bundle_median_s: Option<f64>,
     pub first_bundle_max_s: Option<f64>,
+    /// Medians of the team counters, over the runs with a summary.
     pub gcs_solves: Option<f64>,
     pub cache_hits: Option<f64>,
     pub bid_pruned: Option<f64>,
@@ -255,11 +241,11 @@ fn groups_in_order(runs: &[ScaleRun]) -> Vec<ScaleGroup> {
                 agreement_time_s: med(&|r| r.agreement_time_s),
                 first_bundle_median_s: med(&|r| r.first_bundle_median_s),
                 first_bundle_max_s: med(&|r| r.first_bundle_max_s),
-                gcs_solves: medc(&|r| r.gcs_solves),
-                cache_hits: medc(&|r| r.cache_hits),
-                bid_pruned: medc(&|r| r.bid_pruned),
-                bid_candidates: medc(&|r| r.bid_candidates),
-                messages_sent: medc(&|r| r.messages_sent),
+                gcs_solves: medc(&|r| r.counters.gcs_solves),
+                cache_hits: medc(&|r| r.counters.cache_hits),
+                bid_pruned: medc(&|r| r.counters.bid_pruned),
+                bid_candidates: medc(&|r| r.counters.bid_candidates),
+                messages_sent: medc(&|r| r.counters.messages_sent),
                 reasons,
             }
         })
@@ -291,10 +277,10 @@ pub fn render(runs: &[ScaleRun]) -> String {
                     secs(r.first_bundle_median_s),
                     secs(r.first_bundle_max_s)
                 ),
-                r.gcs_solves.to_string(),
-                r.cache_hits.to_string(),
-                format!("{}/{}", r.bid_pruned, r.bid_candidates),
-                r.messages_sent.to_string(),
+                r.counters.gcs_solves.to_string(),
+                r.counters.cache_hits.to_string(),
+                format!("{}/{}", r.counters.bid_pruned, r.counters.bid_candidates),
+                r.counters.messages_sent.to_string(),
                 yes(r.all_done).into(),
                 yes(r.agreed).into(),
                 yes(r.conflict_free).into(),
@@ -437,12 +423,12 @@ pub fn to_csv(runs: &[ScaleRun]) -> String {
             opt(r.convergence_time_s),
             opt(r.first_bundle_median_s),
             opt(r.first_bundle_max_s),
-            r.gcs_solves,
-            r.cache_hits,
-            r.bid_candidates,
-            r.bid_solved,
-            r.bid_pruned,
-            r.messages_sent,
+            r.counters.gcs_solves,
+            r.counters.cache_hits,
+            r.counters.bid_candidates,
+            r.counters.bid_solved,
+            r.counters.bid_pruned,
+            r.counters.messages_sent,
             r.all_done,
             r.agreed,
             r.conflict_free,
@@ -493,7 +479,7 @@ pub fn plot(runs: &[ScaleRun], path: &Path, title: &str) -> Result<()> {
         / 2.0;
     let c_hi = runs
         .iter()
-        .flat_map(|r| [r.gcs_solves, r.messages_sent])
+        .flat_map(|r| [r.counters.gcs_solves, r.counters.messages_sent])
         .fold(10, u64::max) as f64
         * 3.0;
 
@@ -544,13 +530,7 @@ pub fn plot(runs: &[ScaleRun], path: &Path, title: &str) -> Result<()> {
             .iter()
             .filter_map(|g| pick(g).map(|v| (size(g.agents, g.tasks), v.max(t_lo))))
             .collect();
-        chart
-            .draw_series(LineSeries::new(line, colour.stroke_width(2)))
-            .map_err(|x| e(x.to_string()))?
-            .label(label)
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
-            });
+        crate::plot::labelled_line(&mut chart, line, colour, label).map_err(e)?;
         let dots: Vec<(f64, f64)> = runs
             .iter()
             .filter(|r| r.agents > 0)
@@ -608,13 +588,7 @@ pub fn plot(runs: &[ScaleRun], path: &Path, title: &str) -> Result<()> {
             .iter()
             .filter_map(|g| pick(g).map(|v| (size(g.agents, g.tasks), v.max(1.0))))
             .collect();
-        chart
-            .draw_series(LineSeries::new(pts.clone(), colour.stroke_width(2)))
-            .map_err(|x| e(x.to_string()))?
-            .label(label)
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
-            });
+        crate::plot::labelled_line(&mut chart, pts.clone(), colour, label).map_err(e)?;
         chart
             .draw_series(pts.into_iter().map(|p| Circle::new(p, 4, colour.filled())))
             .map_err(|x| e(x.to_string()))?;

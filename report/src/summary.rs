@@ -31,23 +31,14 @@
 //! does not decide the outcome: CBBA+ST-GCS does not deconflict agents
 //! from one another, so a close approach is information, not a bug here.
 
-use crate::check::check;
+use crate::check::{check, Findings, Invariants};
+use crate::files::{duplicate_files, mission_hash, read_agent_file, AgentFile};
 use crate::traj::Separation;
-use cbba_results::{AgentResult, AgentStatus, TransportKind};
+use crate::verify::{AgentVerification, Verification};
+use cbba_results::{AgentResult, AgentStatus, Counters, TransportKind};
 use scenario::{NetemConfig, Scenario, Topology};
 use std::collections::{BTreeMap, BTreeSet};
-use std::path::{Path, PathBuf};
-use stgcs::verify::{verify_trajectory, VerifyReport};
-use stgcs::Target;
-
-/// Time step of the inter-agent separation check (s).
-pub const SEPARATION_STEP_S: f64 = 0.01;
-/// Tolerance on times (s) when comparing arrivals.
-const TIME_TOL: f64 = 1e-6;
-/// Tolerance on the trajectory's first point vs the agent's start (m, s).
-const START_TOL: f64 = 1e-3;
-/// Violations kept per agent in the summary.
-const MAX_VIOLATIONS: usize = 8;
+use std::path::Path;
 
 /// What the runner knows that the agent files do not.
 #[derive(Debug, Clone, Default)]
@@ -60,19 +51,6 @@ pub struct RunInfo {
     pub wall_time_s: Option<f64>,
     /// The `--netem` spec given to every agent.
     pub netem_spec: Option<String>,
-}
-
-/// One agent file as found on disk.
-#[derive(Debug, Clone)]
-pub enum AgentFile {
-    Loaded(Box<AgentResult>),
-    /// No file at this path.
-    Missing(PathBuf),
-    /// A file that is not a result of this mission; the message says why.
-    Unreadable {
-        path: PathBuf,
-        message: String,
-    },
 }
 
 /// How an agent ended, as the summary says it.
@@ -125,64 +103,29 @@ impl Outcome {
     }
 }
 
-/// One trajectory's verification, as kept in the summary.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct AgentVerification {
-    pub ok: bool,
-    pub collision_free: bool,
-    pub speed_ok: bool,
-    pub in_bounds: bool,
-    pub horizon_ok: bool,
-    pub rendezvous_ok: bool,
-    pub start_ok: bool,
-    pub bids_match: bool,
-    pub legs_consistent: bool,
-    /// `None` without obstacles.
-    pub min_clearance_m: Option<f64>,
-    pub max_speed_seen: f64,
-    /// The first few violations, in words.
-    pub violations: Vec<String>,
-}
-
 /// One agent's line of the summary.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct AgentSummary {
+    /// Agent id (file order in the scenario) and name.
     pub id: usize,
     pub name: String,
+    /// How it ended.
     pub status: Outcome,
+    /// Its process's exit code, when the runner knows it.
     pub exit_code: Option<i32>,
     /// Why the file could not be used, for missing/unreadable.
     pub error: Option<String>,
+    /// Its bundle (selection order), path (execution order), the arrival
+    /// at each task of the path (s) and its finish time (s), from its file.
     pub bundle: Vec<String>,
     pub path: Vec<String>,
     pub arrivals: Vec<f64>,
     pub finish_time: f64,
-    pub messages_sent: u64,
-    pub messages_received: u64,
-    pub messages_rejected: u64,
-    pub netem_dropped: u64,
-    pub gcs_solves: u64,
-    pub cache_hits: u64,
-    /// Bundle builds finished and used (`Counters::builds`).
-    #[serde(default)]
-    pub builds: u64,
-    /// Builds abandoned as stale, and builds adopted although stale
-    /// (`Counters::builds_abandoned`, `builds_adopted_stale`).
-    #[serde(default)]
-    pub builds_abandoned: u64,
-    #[serde(default)]
-    pub builds_adopted_stale: u64,
-    /// Bundle-building (task, position) candidates, and of those the ones
-    /// evaluated and the ones pruned by their optimistic bound
-    /// (`Counters::bid_*`): how much planning exact pruning saved.
-    #[serde(default)]
-    pub bid_candidates: u64,
-    /// Of `bid_candidates`: evaluated.
-    #[serde(default)]
-    pub bid_solved: u64,
-    /// Of `bid_candidates`: pruned unevaluated.
-    #[serde(default)]
-    pub bid_pruned: u64,
+    /// Its counters (zero without a usable result), flattened: the
+    /// agent's line keeps the names `messages_sent`, `gcs_solves`, ...
+    #[serde(flatten)]
+    pub counters: Counters,
+    /// When its state last changed (`AgentResult::converged_after_s`).
     pub converged_after_s: Option<f64>,
     /// When it knew every agent agreed (`AgentResult::agreed_after_s`).
     pub agreed_after_s: Option<f64>,
@@ -192,21 +135,28 @@ pub struct AgentSummary {
     /// Largest gap between two of its publications (ms).
     #[serde(default)]
     pub max_publish_gap_ms: Option<f64>,
+    /// Its process's run time (s).
     pub wall_time_s: Option<f64>,
+    /// Its final (y, z) digest: equal digests mean agreement.
     pub digest: Option<String>,
+    /// Peers it saw die, and peers it could not hear at the end.
     pub dead: Vec<usize>,
     pub unreachable: Vec<usize>,
+    /// Its trajectory's verification (`None` without a path).
     pub verification: Option<AgentVerification>,
 }
 
 /// One task's line of the summary (the agreed view).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TaskSummary {
+    /// Task name, and whether it moves (the table marks it).
     pub name: String,
     pub moving: bool,
     /// Winning agent id, or null.
     pub winner: Option<usize>,
+    /// The winner's name, for readers of the JSON.
     pub winner_name: Option<String>,
+    /// The winning bid (null when unknown or not finite).
     pub bid: Option<f64>,
     /// Arrival of the winner's committed trajectory (s).
     pub arrival: Option<f64>,
@@ -215,57 +165,48 @@ pub struct TaskSummary {
 /// A task in two or more survivors' paths: the plan is not valid.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct DoubleAssignment {
+    /// The task's name.
     pub task: String,
     /// The agents whose paths hold it (ids, ascending).
     pub agents: Vec<usize>,
 }
 
-/// Verification of all committed trajectories together.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Verification {
-    /// All checks below passed on every verified trajectory.
-    pub ok: bool,
-    pub collision_free: bool,
-    pub speed_ok: bool,
-    pub in_bounds: bool,
-    pub horizon_ok: bool,
-    pub rendezvous_ok: bool,
-    pub start_ok: bool,
-    pub bids_match: bool,
-    pub legs_consistent: bool,
-    /// Smallest obstacle clearance over all trajectories (m); null without obstacles.
-    pub min_clearance_m: Option<f64>,
-    pub max_speed_seen: f64,
-    /// Trajectories checked (survivors with at least one leg).
-    pub trajectories: usize,
-}
-
 /// `<out>/summary.json`.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Summary {
+    /// `[mission] name`, the scenario's digest, the file it came from and
+    /// the mission seed: which run this is.
     pub mission: String,
     pub mission_hash: String,
     pub config: String,
     pub seed: u64,
     /// The link model every agent ran with (scenario `[netem]` + `--netem`).
     pub netem: NetemConfig,
+    /// The `--netem` spec as given.
     pub netem_spec: Option<String>,
+    /// One line per agent and per task, in scenario order.
     pub agents: Vec<AgentSummary>,
     pub tasks: Vec<TaskSummary>,
+    /// Agents the runner killed.
     pub killed: Vec<usize>,
     /// Tasks in some survivor's path.
     pub completed: usize,
+    /// Tasks in the scenario.
     pub total_tasks: usize,
     /// Latest task arrival (s).
     pub mission_duration: f64,
+    /// The invariants of the module docs.
     pub agreed: bool,
     pub conflict_free: bool,
     /// Tasks in two or more paths (empty in a valid plan); the table and
     /// `problems[0]` name them.
     #[serde(default)]
     pub double_assigned: Vec<DoubleAssignment>,
+    /// No task left that a survivor could have taken.
     pub complete: bool,
+    /// All committed trajectories together.
     pub verification: Verification,
+    /// Closest approach of two survivors (reported, not judged).
     pub separation: Option<Separation>,
     /// Latest `converged_after_s` among survivors (s): the last change of
     /// any agent's state.
@@ -281,21 +222,10 @@ pub struct Summary {
     /// Largest `max_publish_gap_ms` among survivors (ms).
     #[serde(default)]
     pub max_publish_gap_ms: Option<f64>,
-    pub messages_sent: u64,
-    pub messages_received: u64,
-    pub messages_rejected: u64,
-    pub netem_dropped: u64,
-    pub gcs_solves: u64,
-    pub cache_hits: u64,
-    /// Sums of the agents' bundle-building counters (see [`AgentSummary`]).
-    #[serde(default)]
-    pub builds: u64,
-    #[serde(default)]
-    pub bid_candidates: u64,
-    #[serde(default)]
-    pub bid_solved: u64,
-    #[serde(default)]
-    pub bid_pruned: u64,
+    /// The agents' counters summed, flattened like [`AgentSummary::counters`].
+    #[serde(flatten)]
+    pub counters: Counters,
+    /// The runner's wall time, else the survivors' longest (s).
     pub wall_time_s: f64,
     /// Agents that ran over plain TCP without authentication
     /// (`--insecure`); the table says so in capitals.
@@ -333,56 +263,6 @@ impl Summary {
     }
 }
 
-/// Path of agent `id`'s result file in `dir`.
-pub fn agent_file_path(dir: &Path, id: usize) -> PathBuf {
-    dir.join(format!("agent-{id}.json"))
-}
-
-/// Reads `<dir>/agent-<id>.json` and checks it belongs to this mission.
-pub fn read_agent_file(scenario: &Scenario, dir: &Path, id: usize) -> AgentFile {
-    let path = agent_file_path(dir, id);
-    let text = match std::fs::read_to_string(&path) {
-        Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return AgentFile::Missing(path),
-        Err(e) => {
-            return AgentFile::Unreadable {
-                path,
-                message: e.to_string(),
-            }
-        }
-    };
-    let result: AgentResult = match serde_json::from_str(&text) {
-        Ok(r) => r,
-        Err(e) => {
-            return AgentFile::Unreadable {
-                path,
-                message: format!("not an agent result: {e}"),
-            }
-        }
-    };
-    let want = format!("{:016x}", scenario.mission_hash());
-    let message = if result.id != id {
-        Some(format!("holds agent {} instead of {id}", result.id))
-    } else if result.mission_hash != want {
-        Some(format!(
-            "written for another mission or config (mission `{}`, hash {}; expected `{}`, {want})",
-            result.mission, result.mission_hash, scenario.mission.name
-        ))
-    } else if result.path.len() != result.arrivals.len() {
-        Some(format!(
-            "path has {} tasks but arrivals has {}",
-            result.path.len(),
-            result.arrivals.len()
-        ))
-    } else {
-        None
-    };
-    match message {
-        Some(message) => AgentFile::Unreadable { path, message },
-        None => AgentFile::Loaded(Box::new(result)),
-    }
-}
-
 /// Reads every agent's result file from `dir` and summarises the run.
 /// A result a second process with an agent's id left when it yielded
 /// (`agent-<id>.duplicate-<nonce>.json`) is a problem too: the older
@@ -404,30 +284,146 @@ pub fn summarize_dir(scenario: &Scenario, dir: &Path, info: &RunInfo) -> crate::
     Ok(summary)
 }
 
-/// (agent id, file name) of every `agent-<id>.duplicate-*.json` in `dir`, sorted.
-fn duplicate_files(dir: &Path) -> Vec<(usize, String)> {
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return Vec::new();
-    };
-    let mut found: Vec<(usize, String)> = entries
-        .flatten()
-        .filter_map(|e| {
-            let name = e.file_name().to_string_lossy().into_owned();
-            let (id, rest) = name.strip_prefix("agent-")?.split_once(".duplicate-")?;
-            rest.ends_with(".json").then_some(())?;
-            Some((id.parse().ok()?, name))
-        })
-        .collect();
-    found.sort();
-    found
-}
-
 /// The merge: `files[id]` is agent `id`'s file.
 pub fn summarize(
     scenario: &Scenario,
     files: &[AgentFile],
     info: &RunInfo,
 ) -> crate::Result<Summary> {
+    check_run_info(scenario, files, info)?;
+    let netem = match &info.netem_spec {
+        Some(s) => netem::NetemSpec::parse(s)?.apply(scenario.netem.as_ref())?,
+        None => netem::NetemSpec::default().apply(scenario.netem.as_ref())?,
+    };
+    let mut agents = judge_agents(scenario, files, info);
+    let team = judge_team(scenario, info, &mut agents);
+    Ok(assemble(scenario, info, netem, agents, team))
+}
+
+/// Every agent's line and what its ending says, before the team is judged.
+struct Agents<'a> {
+    /// One line per agent, in id order.
+    lines: Vec<AgentSummary>,
+    /// The survivors with a usable result.
+    alive: Vec<&'a AgentResult>,
+    /// Problems and notes so far, in the summary's order.
+    found: Findings,
+}
+
+/// One line per agent, and the problems and notes of how each ended.
+fn judge_agents<'a>(scenario: &Scenario, files: &'a [AgentFile], info: &RunInfo) -> Agents<'a> {
+    let mut agents = Agents {
+        lines: Vec::with_capacity(files.len()),
+        alive: Vec::new(),
+        found: Findings::default(),
+    };
+    for (id, file) in files.iter().enumerate() {
+        let ended = Ended::of(file, info.killed.contains(&id));
+        let exit_code = info.exit_codes.get(&id).copied();
+        let label = format!("agent {id} ({})", scenario.agents[id].name);
+        judge_agent(&label, &ended, exit_code, &info.killed, &mut agents.found);
+        agents
+            .lines
+            .push(agent_line(scenario, id, &ended, exit_code));
+        agents.alive.extend(ended.result);
+    }
+    agents
+}
+
+/// The team's verdict: the invariant checker over the survivors that ran
+/// this mission, whose problems and notes join the agents' own.
+struct Team {
+    /// What [`check`] found.
+    inv: Invariants,
+    /// Agreed, and every survivor had a usable result.
+    agreed: bool,
+}
+
+/// Checks the survivors together; fills in each agent's verification and
+/// leaves only the survivors of this team in `agents.alive`.
+fn judge_team(scenario: &Scenario, info: &RunInfo, agents: &mut Agents) -> Team {
+    let found = &mut agents.found;
+    let survivors: Vec<usize> = (0..scenario.agents.len())
+        .filter(|k| !info.killed.contains(k))
+        .collect();
+    if survivors.is_empty() {
+        found.problems.push("every agent was killed".into());
+    }
+    (found.notes).extend(topology_cut(scenario, &survivors, &info.killed));
+    let all_present = agents.alive.len() == survivors.len();
+    // An agent that stopped misconfigured holds no plan of this team.
+    agents.alive.retain(|r| !misconfigured(r.status));
+    let inv = check(scenario, &agents.alive, &info.killed);
+    // A task in two paths heads the list: whatever else failed, the plan
+    // must not be read as valid.
+    let n_double = inv.double_assigned.len();
+    (found.problems).splice(0..0, inv.problems[..n_double].iter().cloned());
+    (found.problems).extend(inv.problems[n_double..].iter().cloned());
+    found.notes.extend(inv.notes.iter().cloned());
+    for (id, v) in &inv.per_agent {
+        agents.lines[*id].verification = Some(v.clone());
+    }
+    Team {
+        agreed: inv.agreed && all_present,
+        inv,
+    }
+}
+
+/// `summary.json` from the agents' lines and the team's verdict.
+fn assemble(
+    scenario: &Scenario,
+    info: &RunInfo,
+    netem: NetemConfig,
+    agents: Agents,
+    team: Team,
+) -> Summary {
+    let Agents {
+        lines,
+        alive,
+        found,
+    } = agents;
+    let inv = team.inv;
+    let times = Times::of(&alive, info);
+    Summary {
+        mission: scenario.mission.name.clone(),
+        mission_hash: mission_hash(scenario),
+        config: scenario.source.display().to_string(),
+        seed: scenario.mission.seed,
+        netem,
+        netem_spec: info.netem_spec.clone(),
+        counters: lines.iter().map(|a| &a.counters).sum(),
+        tasks: task_lines(scenario, &inv),
+        agents: lines,
+        killed: info.killed.iter().copied().collect(),
+        completed: inv.completed,
+        total_tasks: scenario.tasks.len(),
+        mission_duration: inv.arrival_of.values().copied().fold(0.0, f64::max),
+        agreed: team.agreed,
+        conflict_free: inv.conflict_free,
+        double_assigned: (inv.double_assigned.iter())
+            .map(|(task, agents)| DoubleAssignment {
+                task: task.clone(),
+                agents: agents.clone(),
+            })
+            .collect(),
+        complete: inv.complete,
+        ok: found.problems.is_empty(),
+        verification: inv.verification,
+        separation: inv.separation,
+        convergence_time_s: times.convergence,
+        agreement_time_s: times.agreement,
+        first_bundle_time_s: times.first_bundle,
+        max_publish_gap_ms: times.max_publish_gap_ms,
+        wall_time_s: times.wall,
+        insecure_agents: ran_over(&alive, Some(TransportKind::TcpInsecure)),
+        transport_unknown: ran_over(&alive, None),
+        problems: found.problems,
+        notes: found.notes,
+    }
+}
+
+/// One file per agent, and the killed agents are the scenario's.
+fn check_run_info(scenario: &Scenario, files: &[AgentFile], info: &RunInfo) -> crate::Result<()> {
     let n = scenario.agents.len();
     if files.len() != n {
         return Err(crate::ReportError::Usage(format!(
@@ -441,20 +437,21 @@ pub fn summarize(
             n.saturating_sub(1)
         )));
     }
-    let netem = match &info.netem_spec {
-        Some(s) => netem::NetemSpec::parse(s)?.apply(scenario.netem.as_ref())?,
-        None => netem::NetemSpec::default().apply(scenario.netem.as_ref())?,
-    };
-    let mut problems = Vec::new();
-    let mut notes = Vec::new();
+    Ok(())
+}
 
-    // Per-agent lines; `alive` are survivors with a usable result.
-    let mut agents = Vec::with_capacity(n);
-    let mut alive: Vec<&AgentResult> = Vec::new();
-    for (id, file) in files.iter().enumerate() {
-        let a = &scenario.agents[id];
-        let exit_code = info.exit_codes.get(&id).copied();
-        let killed = info.killed.contains(&id);
+/// How one agent ended: its file read in the light of the runner's kills.
+struct Ended<'a> {
+    /// What the summary says.
+    status: Outcome,
+    /// Why its file could not be used (missing or unreadable).
+    error: Option<String>,
+    /// Its result, when it was not killed and the file is usable.
+    result: Option<&'a AgentResult>,
+}
+
+impl<'a> Ended<'a> {
+    fn of(file: &'a AgentFile, killed: bool) -> Ended<'a> {
         let (status, error, result) = match file {
             _ if killed => (Outcome::Killed, None, None),
             AgentFile::Loaded(r) => (Outcome::from(r.status), None, Some(r.as_ref())),
@@ -469,382 +466,181 @@ pub fn summarize(
                 None,
             ),
         };
-        let label = format!("agent {id} ({})", a.name);
-        match status {
-            Outcome::Done | Outcome::Killed => {}
-            Outcome::Missing | Outcome::Unreadable => problems.push(format!(
-                "{label}: {}{}",
-                error.clone().unwrap_or_default(),
-                exit_code
-                    .map(|c| format!(" (exit code {c})"))
-                    .unwrap_or_default()
-            )),
-            Outcome::Split => {
-                let u = result.map(|r| r.unreachable.clone()).unwrap_or_default();
-                if u.is_empty() {
-                    // Nobody unreachable: it split because it was away (a
-                    // suspended process that heard no peer after gave up
-                    // its tasks). Not "split from killed agents": that
-                    // would be vacuously true and hide it.
-                } else if u.iter().all(|k| info.killed.contains(k)) {
-                    // A killed peer whose token went while it was (nearly)
-                    // unheard looks like a partition from inside; finishing
-                    // without it is right.
-                    notes.push(format!(
-                        "{label}: finished split from agents {u:?}, which were killed (counted unreachable, not dead)"
-                    ));
-                } else {
-                    problems.push(format!("{label}: finished split, agents {u:?} unreachable"))
-                }
-                let stall = result.filter(|r| r.released_after_stall).map(|r| {
-                    format!(
-                        "{label}: was suspended for {:.1} s and heard no peer after: it gave up its tasks",
-                        r.longest_stall_s
-                    )
-                });
-                match stall {
-                    // Its own line is the problem when nothing else names it.
-                    Some(line) if u.is_empty() => problems.push(line),
-                    Some(line) => notes.push(line),
-                    None if u.is_empty() => {
-                        problems.push(format!("{label}: finished split, no peer unreachable"))
-                    }
-                    None => {}
-                }
-            }
-            Outcome::DuplicateId | Outcome::WrongMission => {
-                let why = result
-                    .and_then(|r| r.duplicate_id.clone().or_else(|| r.config_mismatch.clone()))
-                    .unwrap_or_default();
-                problems.push(format!("{label}: status {}: {why}", status.as_str()))
-            }
-            other => problems.push(format!("{label}: status {}", other.as_str())),
-        }
-        if let Some(d) = result.and_then(|r| r.duplicate_id.as_ref()) {
-            if status != Outcome::DuplicateId {
-                problems.push(format!("{label}: {d}"));
-            }
-        }
-        if let Some(r) = result {
-            alive.push(r);
-        }
-        let c = result.map(|r| r.counters.clone()).unwrap_or_default();
-        agents.push(AgentSummary {
-            id,
-            name: a.name.clone(),
+        Ended {
             status,
-            exit_code,
             error,
-            bundle: result.map(|r| r.bundle.clone()).unwrap_or_default(),
-            path: result.map(|r| r.path.clone()).unwrap_or_default(),
-            arrivals: result.map(|r| r.arrivals.clone()).unwrap_or_default(),
-            finish_time: result.map_or(0.0, |r| r.finish_time),
-            messages_sent: c.messages_sent,
-            messages_received: c.messages_received,
-            messages_rejected: c.messages_rejected,
-            netem_dropped: c.netem_dropped,
-            gcs_solves: c.gcs_solves,
-            cache_hits: c.cache_hits,
-            builds: c.builds,
-            builds_abandoned: c.builds_abandoned,
-            builds_adopted_stale: c.builds_adopted_stale,
-            bid_candidates: c.bid_candidates,
-            bid_solved: c.bid_solved,
-            bid_pruned: c.bid_pruned,
-            converged_after_s: result.map(|r| r.converged_after_s),
-            agreed_after_s: result.and_then(|r| r.agreed_after_s).filter(|_| !killed),
-            first_bundle_s: result.and_then(|r| r.first_bundle_s),
-            max_publish_gap_ms: result.map(|r| r.max_publish_gap_ms),
-            wall_time_s: result.map(|r| r.wall_time_s),
-            digest: result.map(|r| r.digest.clone()),
-            dead: result.map(|r| r.dead.clone()).unwrap_or_default(),
-            unreachable: result.map(|r| r.unreachable.clone()).unwrap_or_default(),
-            verification: None,
-        });
-    }
-    let survivors: Vec<usize> = (0..n).filter(|k| !info.killed.contains(k)).collect();
-    if survivors.is_empty() {
-        problems.push("every agent was killed".into());
-    }
-    if let Some(cut) = topology_cut(scenario, &survivors, &info.killed) {
-        notes.push(cut);
-    }
-
-    let all_present = alive.len() == survivors.len();
-    // An agent that stopped misconfigured holds no plan of this team.
-    alive.retain(|r| {
-        !matches!(
-            r.status,
-            AgentStatus::DuplicateId | AgentStatus::WrongMission
-        )
-    });
-    let inv = check(scenario, &alive, &info.killed);
-    // A task in two paths heads the list: whatever else failed, the plan
-    // must not be read as valid.
-    let n_double = inv.double_assigned.len();
-    problems.splice(0..0, inv.problems[..n_double].iter().cloned());
-    problems.extend(inv.problems[n_double..].iter().cloned());
-    notes.extend(inv.notes.iter().cloned());
-    for (id, v) in &inv.per_agent {
-        agents[*id].verification = Some(v.clone());
-    }
-    let agreed = inv.agreed && all_present;
-    let (view, arrival_of) = (&inv.view, &inv.arrival_of);
-
-    let tasks: Vec<TaskSummary> = scenario
-        .tasks
-        .iter()
-        .enumerate()
-        .map(|(j, t)| {
-            let winner = view[j].0;
-            TaskSummary {
-                name: t.name.clone(),
-                moving: t.is_moving(),
-                winner,
-                winner_name: winner
-                    .and_then(|w| scenario.agents.get(w))
-                    .map(|a| a.name.clone()),
-                bid: view[j].1.filter(|b| b.is_finite()),
-                arrival: arrival_of.get(&t.name).copied(),
-            }
-        })
-        .collect();
-    let completed = inv.completed;
-    let mission_duration = arrival_of.values().copied().fold(0.0, f64::max);
-    let sum = |f: fn(&AgentSummary) -> u64| agents.iter().map(f).sum::<u64>();
-    let wall_time_s = info
-        .wall_time_s
-        .unwrap_or_else(|| alive.iter().map(|r| r.wall_time_s).fold(0.0, f64::max));
-    let convergence_time_s = if alive.is_empty() {
-        None
-    } else {
-        Some(
-            alive
-                .iter()
-                .map(|r| r.converged_after_s)
-                .fold(0.0, f64::max),
-        )
-    };
-    // The latest of each survivor's own figure; unknown if one lacks it.
-    let latest = |f: fn(&AgentResult) -> Option<f64>| {
-        if alive.is_empty() {
-            return None;
+            result,
         }
-        alive
-            .iter()
-            .map(|r| f(r))
-            .collect::<Option<Vec<f64>>>()
-            .map(|v| v.into_iter().fold(0.0, f64::max))
-    };
-    let agreement_time_s = latest(|r| r.agreed_after_s);
-    let first_bundle_time_s = latest(|r| r.first_bundle_s);
-    let max_publish_gap_ms = latest(|r| Some(r.max_publish_gap_ms));
-    let ran_over = |k: Option<TransportKind>| -> Vec<usize> {
-        alive
-            .iter()
-            .filter(|r| r.transport == k)
-            .map(|r| r.id)
-            .collect()
-    };
-    let insecure_agents = ran_over(Some(TransportKind::TcpInsecure));
-    let transport_unknown = ran_over(None);
-    Ok(Summary {
-        mission: scenario.mission.name.clone(),
-        mission_hash: format!("{:016x}", scenario.mission_hash()),
-        config: scenario.source.display().to_string(),
-        seed: scenario.mission.seed,
-        netem,
-        netem_spec: info.netem_spec.clone(),
-        messages_sent: sum(|a| a.messages_sent),
-        messages_received: sum(|a| a.messages_received),
-        messages_rejected: sum(|a| a.messages_rejected),
-        netem_dropped: sum(|a| a.netem_dropped),
-        gcs_solves: sum(|a| a.gcs_solves),
-        cache_hits: sum(|a| a.cache_hits),
-        builds: sum(|a| a.builds),
-        bid_candidates: sum(|a| a.bid_candidates),
-        bid_solved: sum(|a| a.bid_solved),
-        bid_pruned: sum(|a| a.bid_pruned),
-        agents,
-        tasks,
-        killed: info.killed.iter().copied().collect(),
-        completed,
-        total_tasks: scenario.tasks.len(),
-        mission_duration,
-        agreed,
-        conflict_free: inv.conflict_free,
-        double_assigned: inv
-            .double_assigned
-            .iter()
-            .map(|(task, agents)| DoubleAssignment {
-                task: task.clone(),
-                agents: agents.clone(),
-            })
-            .collect(),
-        complete: inv.complete,
-        ok: problems.is_empty(),
-        verification: inv.verification.clone(),
-        separation: inv.separation.clone(),
-        convergence_time_s,
-        agreement_time_s,
-        first_bundle_time_s,
-        max_publish_gap_ms,
-        wall_time_s,
-        insecure_agents,
-        transport_unknown,
-        problems,
-        notes,
-    })
+    }
 }
 
-/// Verifies one survivor's committed trajectory.
-pub fn verify_agent(scenario: &Scenario, r: &AgentResult) -> AgentVerification {
-    let mut violations = Vec::new();
-    let agent = &scenario.agents[r.id];
-    // Legs against the path and arrivals.
-    let mut legs_consistent = r.legs.len() == r.path.len();
-    if !legs_consistent {
-        violations.push(format!(
-            "{} legs for a path of {} tasks",
-            r.legs.len(),
-            r.path.len()
+/// The problems and notes one agent's ending makes, one rule per outcome.
+fn judge_agent(
+    label: &str,
+    ended: &Ended,
+    exit_code: Option<i32>,
+    killed: &BTreeSet<usize>,
+    found: &mut Findings,
+) {
+    match ended.status {
+        Outcome::Done | Outcome::Killed => {}
+        Outcome::Missing | Outcome::Unreadable => found.problems.push(format!(
+            "{label}: {}{}",
+            ended.error.clone().unwrap_or_default(),
+            exit_code
+                .map(|c| format!(" (exit code {c})"))
+                .unwrap_or_default()
+        )),
+        Outcome::Split => judge_split(label, ended.result, killed, found),
+        Outcome::DuplicateId | Outcome::WrongMission => {
+            let why = (ended.result)
+                .and_then(|r| r.duplicate_id.clone().or_else(|| r.config_mismatch.clone()))
+                .unwrap_or_default();
+            (found.problems).push(format!("{label}: status {}: {why}", ended.status.as_str()))
+        }
+        other => found
+            .problems
+            .push(format!("{label}: status {}", other.as_str())),
+    }
+    if let Some(d) = ended.result.and_then(|r| r.duplicate_id.as_ref()) {
+        if ended.status != Outcome::DuplicateId {
+            found.problems.push(format!("{label}: {d}"));
+        }
+    }
+}
+
+/// A split is finished when every agent it could not reach was killed;
+/// a split with nobody unreachable is a process that was away.
+fn judge_split(
+    label: &str,
+    result: Option<&AgentResult>,
+    killed: &BTreeSet<usize>,
+    found: &mut Findings,
+) {
+    let u = result.map(|r| r.unreachable.clone()).unwrap_or_default();
+    if u.is_empty() {
+        // Nobody unreachable: it split because it was away (a suspended
+        // process that heard no peer after gave up its tasks). Not "split
+        // from killed agents": that would be vacuously true and hide it.
+    } else if u.iter().all(|k| killed.contains(k)) {
+        // A killed peer whose token went while it was (nearly) unheard
+        // looks like a partition from inside; finishing without it is right.
+        found.notes.push(format!(
+            "{label}: finished split from agents {u:?}, which were killed (counted unreachable, not dead)"
         ));
+    } else {
+        (found.problems).push(format!("{label}: finished split, agents {u:?} unreachable"))
     }
-    let mut bids_match = true;
-    let mut visits = Vec::new();
-    for (i, leg) in r.legs.iter().enumerate() {
-        if r.path.get(i) != Some(&leg.task) {
-            legs_consistent = false;
-            violations.push(format!(
-                "leg {i} goes to `{}`, path says {:?}",
-                leg.task,
-                r.path.get(i)
-            ));
+    let stall = result.filter(|r| r.released_after_stall).map(|r| {
+        format!(
+            "{label}: was suspended for {:.1} s and heard no peer after: it gave up its tasks",
+            r.longest_stall_s
+        )
+    });
+    match stall {
+        // Its own line is the problem when nothing else names it.
+        Some(line) if u.is_empty() => found.problems.push(line),
+        Some(line) => found.notes.push(line),
+        None if u.is_empty() => {
+            (found.problems).push(format!("{label}: finished split, no peer unreachable"))
         }
-        if r.arrivals
-            .get(i)
-            .is_none_or(|&a| (a - leg.arrival).abs() > TIME_TOL)
-        {
-            legs_consistent = false;
-            violations.push(format!(
-                "leg {i} arrives at {:.6} s, arrivals say {:?}",
-                leg.arrival,
-                r.arrivals.get(i)
-            ));
-        }
-        if (leg.arrival - leg.bid_arrival).abs() > TIME_TOL {
-            bids_match = false;
-            violations.push(format!(
-                "leg {i} (`{}`): committed arrival {:.6} s, bid with {:.6} s",
-                leg.task, leg.arrival, leg.bid_arrival
-            ));
-        }
-        match scenario.task_index(&leg.task) {
-            Some(j) => visits.push((Target::from_task(&scenario.tasks[j]), leg.arrival)),
-            None => {
-                legs_consistent = false;
-                violations.push(format!("leg {i}: unknown task `{}`", leg.task));
-            }
-        }
+        None => {}
     }
-    let curves: Vec<Vec<stgcs::Point4>> = r
-        .legs
-        .iter()
-        .flat_map(|l| l.control_points.iter().cloned())
-        .collect();
-    let start_ok = match curves.first().and_then(|c| c.first()) {
-        Some(p) => {
-            let d = (0..3)
-                .map(|k| (p[k] - agent.start[k]).powi(2))
-                .sum::<f64>()
-                .sqrt();
-            let ok = d <= START_TOL && p[3] >= -START_TOL;
-            if !ok {
-                violations.push(format!(
-                    "trajectory starts at ({:.3}, {:.3}, {:.3}) t = {:.3}, the agent starts at {:?}",
-                    p[0], p[1], p[2], p[3], agent.start
-                ));
-            }
-            ok
-        }
-        None => {
-            if !r.path.is_empty() {
-                violations.push("a path without control points".into());
-            }
-            r.path.is_empty()
-        }
-    };
-    if curves
-        .iter()
-        .any(|c| c.is_empty() || c.iter().any(|p| p.iter().any(|x| !x.is_finite())))
-    {
-        violations.push("empty curve or non-finite control point".into());
-        return finish(false, None, start_ok, bids_match, false, violations);
+}
+
+/// It stopped because it is not part of this team's run.
+fn misconfigured(status: AgentStatus) -> bool {
+    matches!(status, AgentStatus::DuplicateId | AgentStatus::WrongMission)
+}
+
+/// Agent `id`'s line of the summary (verification filled in later).
+fn agent_line(
+    scenario: &Scenario,
+    id: usize,
+    ended: &Ended,
+    exit_code: Option<i32>,
+) -> AgentSummary {
+    let r = ended.result;
+    AgentSummary {
+        id,
+        name: scenario.agents[id].name.clone(),
+        status: ended.status,
+        exit_code,
+        error: ended.error.clone(),
+        bundle: r.map(|r| r.bundle.clone()).unwrap_or_default(),
+        path: r.map(|r| r.path.clone()).unwrap_or_default(),
+        arrivals: r.map(|r| r.arrivals.clone()).unwrap_or_default(),
+        finish_time: r.map_or(0.0, |r| r.finish_time),
+        counters: r.map(|r| r.counters.clone()).unwrap_or_default(),
+        converged_after_s: r.map(|r| r.converged_after_s),
+        agreed_after_s: r.and_then(|r| r.agreed_after_s),
+        first_bundle_s: r.and_then(|r| r.first_bundle_s),
+        max_publish_gap_ms: r.map(|r| r.max_publish_gap_ms),
+        wall_time_s: r.map(|r| r.wall_time_s),
+        digest: r.map(|r| r.digest.clone()),
+        dead: r.map(|r| r.dead.clone()).unwrap_or_default(),
+        unreachable: r.map(|r| r.unreachable.clone()).unwrap_or_default(),
+        verification: None,
     }
-    let rep = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        verify_trajectory(scenario, r.id, &curves, &visits)
-    }));
-    match rep {
-        Ok(rep) => finish(
-            true,
-            Some(rep),
-            start_ok,
-            bids_match,
-            legs_consistent,
-            violations,
-        ),
-        Err(_) => {
-            violations.push("the verifier panicked (stgcs::verify not available?)".into());
-            finish(
-                false,
-                None,
-                start_ok,
-                bids_match,
-                legs_consistent,
-                violations,
-            )
+}
+
+/// One line per task of the agreed view.
+fn task_lines(scenario: &Scenario, inv: &Invariants) -> Vec<TaskSummary> {
+    (scenario.tasks.iter().zip(&inv.view))
+        .map(|(t, v)| TaskSummary {
+            name: t.name.clone(),
+            moving: t.is_moving(),
+            winner: v.winner,
+            winner_name: (v.winner)
+                .and_then(|w| scenario.agents.get(w))
+                .map(|a| a.name.clone()),
+            bid: v.bid.filter(|b| b.is_finite()),
+            arrival: inv.arrival_of.get(&t.name).copied(),
+        })
+        .collect()
+}
+
+/// The run's times, from the survivors' own figures.
+struct Times {
+    /// The runner's wall time, else the survivors' longest.
+    wall: f64,
+    /// Latest `converged_after_s` (`None` without a survivor).
+    convergence: Option<f64>,
+    /// Latest `agreed_after_s`; like the two below, `None` unless every
+    /// survivor reports one.
+    agreement: Option<f64>,
+    /// Latest `first_bundle_s`.
+    first_bundle: Option<f64>,
+    /// Largest `max_publish_gap_ms`.
+    max_publish_gap_ms: Option<f64>,
+}
+
+impl Times {
+    fn of(alive: &[&AgentResult], info: &RunInfo) -> Times {
+        let latest = |f: fn(&AgentResult) -> Option<f64>| {
+            if alive.is_empty() {
+                return None;
+            }
+            (alive.iter().map(|r| f(r)).collect::<Option<Vec<f64>>>())
+                .map(|v| v.into_iter().fold(0.0, f64::max))
+        };
+        Times {
+            wall: (info.wall_time_s)
+                .unwrap_or_else(|| alive.iter().map(|r| r.wall_time_s).fold(0.0, f64::max)),
+            convergence: latest(|r| Some(r.converged_after_s)),
+            agreement: latest(|r| r.agreed_after_s),
+            first_bundle: latest(|r| r.first_bundle_s),
+            max_publish_gap_ms: latest(|r| Some(r.max_publish_gap_ms)),
         }
     }
 }
 
-fn finish(
-    ran: bool,
-    rep: Option<VerifyReport>,
-    start_ok: bool,
-    bids_match: bool,
-    legs_consistent: bool,
-    mut violations: Vec<String>,
-) -> AgentVerification {
-    let rep = rep.unwrap_or(VerifyReport {
-        collision_free: false,
-        speed_ok: false,
-        in_bounds: false,
-        horizon_ok: false,
-        rendezvous_ok: false,
-        min_clearance_m: f64::NAN,
-        max_speed_seen: f64::NAN,
-        violations: vec![],
-    });
-    violations.extend(rep.violations.iter().cloned());
-    violations.truncate(MAX_VIOLATIONS);
-    AgentVerification {
-        ok: ran && rep.ok() && start_ok && bids_match && legs_consistent,
-        collision_free: rep.collision_free,
-        speed_ok: rep.speed_ok,
-        in_bounds: rep.in_bounds,
-        horizon_ok: rep.horizon_ok,
-        rendezvous_ok: rep.rendezvous_ok,
-        start_ok,
-        bids_match,
-        legs_consistent,
-        min_clearance_m: Some(rep.min_clearance_m).filter(|c| c.is_finite()),
-        max_speed_seen: if rep.max_speed_seen.is_finite() {
-            rep.max_speed_seen
-        } else {
-            0.0
-        },
-        violations,
-    }
+/// The survivors whose result names transport `kind`.
+fn ran_over(alive: &[&AgentResult], kind: Option<TransportKind>) -> Vec<usize> {
+    (alive.iter())
+        .filter(|r| r.transport == kind)
+        .map(|r| r.id)
+        .collect()
 }
 
 /// When the kills left the survivors in more than one part of the

@@ -9,19 +9,23 @@
 
 use crate::summary::{Outcome, Summary};
 use crate::{ReportError, Result};
+use cbba_results::Counters;
 use plotters::prelude::*;
 use std::collections::BTreeMap;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
-/// One run of the sweep.
-#[derive(Debug, Clone, PartialEq)]
+/// One run of the sweep; a run without a usable summary is the default
+/// row (nothing converged, nothing known) with its point and reason.
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct SweepRow {
+    /// The run's point of the sweep, from its folder name.
     pub loss: f64,
     pub delay_ms: f64,
     pub seed: u64,
     /// Every survivor finished with status done.
     pub converged: bool,
+    /// The summary's verdicts.
     pub agreed: bool,
     pub complete: bool,
     /// The whole run's verdict (summary `ok`).
@@ -30,12 +34,14 @@ pub struct SweepRow {
     pub convergence_time_s: Option<f64>,
     /// Latest `agreed_after_s` (s), from the agents' result files.
     pub agreement_time_s: Option<f64>,
-    pub messages_sent: u64,
-    pub messages_received: u64,
-    pub netem_dropped: u64,
+    /// The team's counters (the summary's sums).
+    pub counters: Counters,
+    /// Tasks in some path, of all tasks.
     pub completed: usize,
     pub total_tasks: usize,
+    /// The run's wall time (s).
     pub wall_time_s: Option<f64>,
+    /// Why the run failed (empty when ok).
     pub reason: String,
 }
 
@@ -64,19 +70,7 @@ pub fn read_run(dir: &Path) -> Result<SweepRow> {
         loss,
         delay_ms,
         seed,
-        converged: false,
-        agreed: false,
-        complete: false,
-        ok: false,
-        convergence_time_s: None,
-        agreement_time_s: None,
-        messages_sent: 0,
-        messages_received: 0,
-        netem_dropped: 0,
-        completed: 0,
-        total_tasks: 0,
-        wall_time_s: None,
-        reason: String::new(),
+        ..SweepRow::default()
     };
     let text = match std::fs::read_to_string(&path) {
         Ok(t) => t,
@@ -101,9 +95,7 @@ pub fn read_run(dir: &Path) -> Result<SweepRow> {
     row.ok = s.ok;
     row.convergence_time_s = s.convergence_time_s.filter(|_| row.converged);
     row.agreement_time_s = s.agreement_time_s.filter(|_| row.converged);
-    row.messages_sent = s.messages_sent;
-    row.messages_received = s.messages_received;
-    row.netem_dropped = s.netem_dropped;
+    row.counters = s.counters.clone();
     row.completed = s.completed;
     row.total_tasks = s.total_tasks;
     row.wall_time_s = Some(s.wall_time_s);
@@ -137,9 +129,9 @@ pub fn to_csv(rows: &[SweepRow]) -> String {
             r.ok,
             opt(r.convergence_time_s),
             opt(r.agreement_time_s),
-            r.messages_sent,
-            r.messages_received,
-            r.netem_dropped,
+            r.counters.messages_sent,
+            r.counters.messages_received,
+            r.counters.netem_dropped,
             r.completed,
             r.total_tasks,
             opt(r.wall_time_s),
@@ -251,13 +243,8 @@ pub fn plot(rows: &[SweepRow], path: &Path, title: &str) -> Result<()> {
             .filter(|(k, v)| k.0 == *d && v.2 > 0)
             .map(|(k, v)| (f64::from_bits(k.1), v.0))
             .collect();
-        chart
-            .draw_series(LineSeries::new(line.clone(), colour.stroke_width(2)))
-            .map_err(|x| e(x.to_string()))?
-            .label(format!("delay {d_ms} ms (mean)"))
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
-            });
+        let label = format!("delay {d_ms} ms (mean)");
+        crate::plot::labelled_line(&mut chart, line.clone(), colour, label).map_err(e)?;
         let dots: Vec<(f64, f64)> = rows
             .iter()
             .filter(|r| r.delay_ms.to_bits() == *d)

@@ -1,6 +1,7 @@
-//! The table a person reads after a run.
+//! The table a person reads after a run: a header, the agents, their
+//! planning figures, the tasks, the totals and the verdict.
 
-use crate::summary::{Outcome, Summary};
+use crate::summary::{Outcome, Summary, TaskSummary};
 use std::fmt::Write;
 
 fn pad(s: &str, w: usize) -> String {
@@ -29,6 +30,11 @@ fn percent(part: u64, whole: u64) -> String {
     }
 }
 
+/// `v` formatted, or `-` when unknown.
+fn or_dash(v: Option<f64>, f: impl Fn(f64) -> String) -> String {
+    v.map_or("-".into(), f)
+}
+
 /// Left-aligned columns two spaces apart, trailing blanks trimmed.
 pub(crate) fn columns(head: &[&str], rows: &[Vec<String>]) -> String {
     let w: Vec<usize> = (0..head.len())
@@ -49,51 +55,28 @@ pub(crate) fn columns(head: &[&str], rows: &[Vec<String>]) -> String {
     o
 }
 
-/// Per-agent planning figures: when its first bids were out, and what
-/// bundle building cost it (candidates, how many solved or pruned, leg
-/// solves and cache hits of the committed state's scorer).
-fn planning(o: &mut String, s: &Summary) {
-    let opt = |v: Option<f64>| v.map_or("-".into(), |x| format!("{x:.2}"));
-    let rows: Vec<Vec<String>> = s
-        .agents
-        .iter()
-        .map(|a| {
-            vec![
-                format!("{} {}", a.id, a.name),
-                opt(a.first_bundle_s),
-                opt(a.agreed_after_s),
-                format!(
-                    "{} ({} stale) / {}",
-                    a.builds, a.builds_adopted_stale, a.builds_abandoned
-                ),
-                a.bid_candidates.to_string(),
-                a.bid_solved.to_string(),
-                a.bid_pruned.to_string(),
-                a.gcs_solves.to_string(),
-                a.cache_hits.to_string(),
-                a.messages_sent.to_string(),
-            ]
-        })
-        .collect();
-    let head = [
-        "agent",
-        "first bids s",
-        "agreed s",
-        "builds used (stale) / abandoned",
-        "candidates",
-        "solved",
-        "pruned",
-        "leg solves",
-        "cache hits",
-        "sent",
-    ];
-    o.push_str(&columns(&head, &rows));
-    let _ = writeln!(o);
-}
-
 /// Renders the summary as plain text (agents, tasks, totals, verdict).
 pub fn render(s: &Summary) -> String {
     let mut o = String::new();
+    header(&mut o, s);
+    agents(&mut o, s);
+    planning(&mut o, s);
+    tasks(&mut o, s);
+    totals(&mut o, s);
+    verdict(&mut o, s);
+    o
+}
+
+/// `<id> <name>`, or `agent <id>` for an id the summary does not list.
+fn agent_name(s: &Summary, id: usize) -> String {
+    (s.agents.iter())
+        .find(|a| a.id == id)
+        .map_or(format!("agent {id}"), |a| format!("{id} {}", a.name))
+}
+
+/// What ran and how: the mission line, an insecure or unknown transport,
+/// and a task in two paths, said before anything that looks like a plan.
+fn header(o: &mut String, s: &Summary) {
     let netem = s.netem_spec.clone().unwrap_or_else(|| {
         let n = &s.netem;
         if *n == scenario::NetemConfig::default() {
@@ -133,29 +116,21 @@ pub fn render(s: &Summary) -> String {
             s.transport_unknown
         );
     }
-    let agent_name = |id: usize| {
-        s.agents
-            .iter()
-            .find(|a| a.id == id)
-            .map_or(format!("agent {id}"), |a| format!("{id} {}", a.name))
-    };
-    // A task in two paths: say so before anything that looks like a plan.
     for d in &s.double_assigned {
+        let names: Vec<String> = d.agents.iter().map(|&a| agent_name(s, a)).collect();
         let _ = writeln!(
             o,
             "NOT A VALID PLAN: task `{}` is in the paths of {}",
             d.task,
-            d.agents
-                .iter()
-                .map(|&a| agent_name(a))
-                .collect::<Vec<_>>()
-                .join(" and ")
+            names.join(" and ")
         );
     }
     let _ = writeln!(o);
+}
 
-    // Agents.
-    let rows: Vec<[String; 5]> = s
+/// One row per agent: status, bundle, path with arrivals, finish time.
+fn agents(o: &mut String, s: &Summary) {
+    let rows: Vec<Vec<String>> = s
         .agents
         .iter()
         .map(|a| {
@@ -179,149 +154,162 @@ pub fn render(s: &Summary) -> String {
             } else {
                 format!("{:.2}", a.finish_time)
             };
-            [
-                format!("{} {}", a.id, a.name),
-                status,
-                if a.bundle.is_empty() {
-                    "-".into()
-                } else {
-                    a.bundle.join(", ")
-                },
-                path,
-                finish,
-            ]
+            let bundle = if a.bundle.is_empty() {
+                "-".into()
+            } else {
+                a.bundle.join(", ")
+            };
+            vec![format!("{} {}", a.id, a.name), status, bundle, path, finish]
         })
         .collect();
     let head = ["agent", "status", "bundle", "path (arrival)", "finish s"];
-    let w: Vec<usize> = (0..5)
-        .map(|k| {
-            rows.iter()
-                .map(|r| r[k].chars().count())
-                .chain([head[k].len()])
-                .max()
-                .unwrap_or(0)
+    o.push_str(&columns(&head, &rows));
+    let _ = writeln!(o);
+}
+
+/// Per-agent planning figures: when its first bids were out, and what
+/// bundle building cost it (candidates, how many solved or pruned, leg
+/// solves and cache hits of the committed state's scorer).
+fn planning(o: &mut String, s: &Summary) {
+    let opt = |v: Option<f64>| or_dash(v, |x| format!("{x:.2}"));
+    let rows: Vec<Vec<String>> = s
+        .agents
+        .iter()
+        .map(|a| {
+            let c = &a.counters;
+            vec![
+                format!("{} {}", a.id, a.name),
+                opt(a.first_bundle_s),
+                opt(a.agreed_after_s),
+                format!(
+                    "{} ({} stale) / {}",
+                    c.builds, c.builds_adopted_stale, c.builds_abandoned
+                ),
+                c.bid_candidates.to_string(),
+                c.bid_solved.to_string(),
+                c.bid_pruned.to_string(),
+                c.gcs_solves.to_string(),
+                c.cache_hits.to_string(),
+                c.messages_sent.to_string(),
+            ]
         })
         .collect();
-    let line = |cells: [&str; 5]| -> String {
-        let mut l = String::new();
-        for k in 0..5 {
-            l.push_str(&pad(cells[k], w[k]));
-            if k < 4 {
-                l.push_str("  ");
-            }
-        }
-        l.trim_end().to_string()
-    };
-    let _ = writeln!(o, "{}", line(head));
-    for r in &rows {
-        let _ = writeln!(o, "{}", line([&r[0], &r[1], &r[2], &r[3], &r[4]]));
-    }
+    let head = [
+        "agent",
+        "first bids s",
+        "agreed s",
+        "builds used (stale) / abandoned",
+        "candidates",
+        "solved",
+        "pruned",
+        "leg solves",
+        "cache hits",
+        "sent",
+    ];
+    o.push_str(&columns(&head, &rows));
     let _ = writeln!(o);
+}
 
-    planning(&mut o, s);
-
-    // Tasks.
-    let tw = s
-        .tasks
-        .iter()
-        .map(|t| t.name.chars().count() + if t.moving { 9 } else { 0 })
-        .max()
-        .unwrap_or(4)
-        .max(4);
-    let winner_of = |t: &crate::summary::TaskSummary| -> String {
+/// One row per task: its winner (or the agents that all hold it), the
+/// arrival and the bid.
+fn tasks(o: &mut String, s: &Summary) {
+    let winner_of = |t: &TaskSummary| -> String {
         match s.double_assigned.iter().find(|d| d.task == t.name) {
-            Some(d) => format!(
-                "CONFLICT: {}",
-                d.agents
-                    .iter()
-                    .map(|&a| agent_name(a))
-                    .collect::<Vec<_>>()
-                    .join(" + ")
-            ),
+            Some(d) => {
+                let names: Vec<String> = d.agents.iter().map(|&a| agent_name(s, a)).collect();
+                format!("CONFLICT: {}", names.join(" + "))
+            }
             None => t.winner_name.clone().unwrap_or_else(|| "-".into()),
         }
     };
-    let ww = s
-        .tasks
-        .iter()
-        .map(|t| winner_of(t).chars().count())
-        .max()
-        .unwrap_or(6)
-        .max(6);
+    let name_of =
+        |t: &TaskSummary| format!("{}{}", t.name, if t.moving { " (moving)" } else { "" });
+    let width = |f: &dyn Fn(&TaskSummary) -> String, head: &str| {
+        (s.tasks.iter())
+            .map(|t| f(t).chars().count())
+            .chain([head.len()])
+            .max()
+            .unwrap_or(0)
+    };
+    let (tw, ww) = (width(&name_of, "task"), width(&winner_of, "winner"));
     let _ = writeln!(
         o,
         "{}  {}  arrival s  bid",
         pad("task", tw),
         pad("winner", ww)
     );
+    // The arrival column keeps the header's width: the bid follows it.
     for t in &s.tasks {
         let _ = writeln!(
             o,
             "{}  {}  {}  {}",
-            pad(
-                &format!("{}{}", t.name, if t.moving { " (moving)" } else { "" }),
-                tw
-            ),
+            pad(&name_of(t), tw),
             pad(&winner_of(t), ww),
-            pad(&t.arrival.map_or("-".into(), |a| format!("{a:.2}")), 9),
-            t.bid.map_or("-".into(), |b| format!("{b:.3}"))
+            pad(&or_dash(t.arrival, |a| format!("{a:.2}")), 9),
+            or_dash(t.bid, |b| format!("{b:.3}"))
         );
     }
     let _ = writeln!(o);
+}
 
-    // Totals.
+/// The run's times and the team's counters.
+fn totals(o: &mut String, s: &Summary) {
+    let secs = |v: Option<f64>| or_dash(v, |c| format!("{c:.2} s"));
     let _ = writeln!(
         o,
         "tasks {}/{}   mission duration {:.2} s   convergence {} (agreement known {})   wall {:.1} s",
         s.completed,
         s.total_tasks,
         s.mission_duration,
-        s.convergence_time_s.map_or("-".into(), |c| format!("{c:.2} s")),
-        s.agreement_time_s.map_or("-".into(), |c| format!("{c:.2} s")),
+        secs(s.convergence_time_s),
+        secs(s.agreement_time_s),
         s.wall_time_s
     );
     let _ = writeln!(
         o,
         "first bids by {}   largest gap between an agent's publications {}",
-        s.first_bundle_time_s
-            .map_or("-".into(), |c| format!("{c:.2} s")),
-        s.max_publish_gap_ms
-            .map_or("-".into(), |c| format!("{c:.0} ms"))
+        secs(s.first_bundle_time_s),
+        or_dash(s.max_publish_gap_ms, |c| format!("{c:.0} ms"))
     );
+    let c = &s.counters;
     let _ = writeln!(
         o,
         "messages sent {}  received {}  rejected {}  netem dropped {}   GCS solves {}  cache hits {}",
-        s.messages_sent,
-        s.messages_received,
-        s.messages_rejected,
-        s.netem_dropped,
-        s.gcs_solves,
-        s.cache_hits
+        c.messages_sent,
+        c.messages_received,
+        c.messages_rejected,
+        c.netem_dropped,
+        c.gcs_solves,
+        c.cache_hits
     );
     let _ = writeln!(
         o,
         "bundle building: {} builds, candidates {}, solved {}, pruned {}{}",
-        s.builds,
-        s.bid_candidates,
-        s.bid_solved,
-        s.bid_pruned,
-        percent(s.bid_pruned, s.bid_candidates)
+        c.builds,
+        c.bid_candidates,
+        c.bid_solved,
+        c.bid_pruned,
+        percent(c.bid_pruned, c.bid_candidates)
     );
-    let v = &s.verification;
+}
+
+/// The checks, the closest approach, the notes and problems, and the result.
+fn verdict(o: &mut String, s: &Summary) {
+    let (ok, v) = (s.verification.ok, &s.verification.checks);
     let _ = writeln!(
         o,
         "agreed {}  conflict-free {}  complete {}  verified {} ({} trajectories: collisions {}, speed {}, bounds {}, rendezvous {}, bids = commits {}; min clearance {}, max speed {:.2} m/s)",
         yes(s.agreed),
         yes(s.conflict_free),
         yes(s.complete),
-        yes(v.ok),
-        v.trajectories,
+        yes(ok),
+        s.verification.trajectories,
         if v.collision_free { "none" } else { "FOUND" },
         if v.speed_ok { "ok" } else { "EXCEEDED" },
         if v.in_bounds && v.horizon_ok { "ok" } else { "OUT" },
         if v.rendezvous_ok { "met" } else { "MISSED" },
         yes(v.bids_match),
-        v.min_clearance_m.map_or("-".into(), |c| format!("{c:.2} m")),
+        or_dash(v.min_clearance_m, |c| format!("{c:.2} m")),
         v.max_speed_seen
     );
     if let Some(sep) = &s.separation {
@@ -345,5 +333,4 @@ pub fn render(s: &Summary) -> String {
             let _ = writeln!(o, "RESULT: FAILED: {r}");
         }
     }
-    o
 }

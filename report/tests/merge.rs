@@ -9,65 +9,27 @@ use report::{AgentFile, Outcome, RunInfo, Summary};
 use scenario::Scenario;
 use std::path::PathBuf;
 
-const SCENARIO: &str = r#"
-[mission]
-name = "fixture"
-horizon = 60.0
-seed = 7
-
-[world]
-min = [0.0, 0.0, 0.0]
-max = [200.0, 200.0, 50.0]
-
-[[world.obstacles]]
-name = "tower"
-kind = "building"
-min = [90.0, 90.0, 0.0]
-max = [110.0, 110.0, 40.0]
-
-[[world.moving_obstacles]]
-name = "truck"
-min = [0.0, 180.0, 0.0]
-max = [10.0, 190.0, 5.0]
-velocity = [5.0, 0.0, 0.0]
-
-[agent_defaults]
-max_speed = 10.0
-capacity = 2
-radius = 0.5
-
-[[agents]]
-name = "a0"
-start = [10.0, 10.0, 10.0]
-
-[[agents]]
-name = "a1"
-start = [190.0, 10.0, 10.0]
-
-[[agents]]
-name = "a2"
-start = [10.0, 150.0, 10.0]
-
-[[tasks]]
-name = "T0"
-position = [40.0, 10.0, 10.0]
-reward = 100.0
-
-[[tasks]]
-name = "T1"
-position = [190.0, 40.0, 10.0]
-reward = 100.0
-
-[[tasks]]
-name = "Mover"
-position = [10.0, 100.0, 10.0]
-velocity = [1.0, 0.0, 0.0]
-window = [0.0, 50.0]
-reward = 100.0
-"#;
+/// Three agents, two static tasks and a moving one, a tower and a truck.
+fn scenario_toml() -> String {
+    testkit::ScenarioToml::new("fixture", 60.0)
+        .seed(7)
+        .world([0.0; 3], [200.0, 200.0, 50.0])
+        .building("tower", [90.0, 90.0, 0.0], [110.0, 110.0, 40.0])
+        .moving_obstacle("truck", [0.0, 180.0, 0.0], [10.0, 190.0, 5.0])
+        .velocity([5.0, 0.0, 0.0])
+        .agent("a0", [10.0, 10.0, 10.0])
+        .agent("a1", [190.0, 10.0, 10.0])
+        .agent("a2", [10.0, 150.0, 10.0])
+        .task("T0", [40.0, 10.0, 10.0], 100.0)
+        .task("T1", [190.0, 40.0, 10.0], 100.0)
+        .task("Mover", [10.0, 100.0, 10.0], 100.0)
+        .velocity([1.0, 0.0, 0.0])
+        .window([0.0, 50.0])
+        .to_string()
+}
 
 fn scenario() -> Scenario {
-    Scenario::from_toml(SCENARIO, "fixture.toml").expect("fixture scenario")
+    Scenario::from_toml(&scenario_toml(), "fixture.toml").expect("fixture scenario")
 }
 
 fn tmp(name: &str) -> PathBuf {
@@ -200,8 +162,8 @@ fn agreeing_run_is_ok_and_verified() {
     assert!(sum.agreed && sum.conflict_free && sum.complete && sum.verification.ok);
     assert_eq!((sum.completed, sum.total_tasks), (3, 3));
     assert_eq!(sum.verification.trajectories, 3);
-    assert!(sum.verification.max_speed_seen <= 8.0 + 1e-6);
-    assert!(sum.verification.min_clearance_m.unwrap() > 0.5);
+    assert!(sum.verification.checks.max_speed_seen <= 8.0 + 1e-6);
+    assert!(sum.verification.checks.min_clearance_m.unwrap() > 0.5);
     let latest = sum
         .tasks
         .iter()
@@ -210,7 +172,7 @@ fn agreeing_run_is_ok_and_verified() {
     assert_eq!(sum.mission_duration, latest);
     assert_eq!(sum.tasks[2].winner, Some(2));
     assert!(sum.tasks[2].moving);
-    assert_eq!(sum.messages_sent, 10 + 11 + 12);
+    assert_eq!(sum.counters.messages_sent, 10 + 11 + 12);
     assert_eq!(sum.convergence_time_s, Some(3.0));
     assert!(sum.reason().is_none());
     let sep = sum.separation.clone().expect("three agents");
@@ -402,7 +364,7 @@ fn unassigned_task_fails_only_with_spare_capacity() {
     assert!(sum.reason().unwrap().contains("Mover unassigned"));
 
     // Two survivors, both full (capacity 1): a shortfall is only a note.
-    let text = SCENARIO.replace("capacity = 2", "capacity = 1");
+    let text = scenario_toml().replace("capacity = 2", "capacity = 1");
     let s1 = Scenario::from_toml(&text, "fixture.toml").unwrap();
     let w1 = [Some(0), Some(1), None];
     let files = vec![
@@ -424,7 +386,7 @@ fn unassigned_task_fails_only_with_spare_capacity() {
 /// leaf's kill cuts nothing.
 #[test]
 fn a_kill_that_cuts_the_topology_is_named() {
-    let text = SCENARIO.to_string() + "\n[comms]\ntopology = \"star\"\n";
+    let text = scenario_toml() + "\n[comms]\ntopology = \"star\"\n";
     let s = Scenario::from_toml(&text, "fixture.toml").unwrap();
     let w = [Some(1), Some(2), None];
     let files = |dead: usize| -> Vec<AgentFile> {
@@ -564,9 +526,9 @@ fn timeout_and_split_fail_the_run() {
 #[test]
 fn a_split_with_nobody_unreachable_is_a_problem_that_names_the_agent() {
     // A process suspended past the lease comes back, hears no peer and
-    // gives up its tasks: status split, nobody unreachable. Before 18 Dec
-    // the report took "every unreachable agent was killed" as vacuously
-    // true and only noted it, so the run read ok.
+    // gives up its tasks: status split, nobody unreachable. The report
+    // once took "every unreachable agent was killed" as vacuously true and
+    // only noted it, so the run read ok.
     let s = scenario();
     let mut rs = good(&s);
     rs[2].status = AgentStatus::Split;
@@ -632,7 +594,7 @@ fn split_from_a_killed_agent_only_is_finished() {
 fn verifier_catches_a_trajectory_through_a_building() {
     let s = scenario();
     // a0 flies straight from (10,10) through the tower to (190,190).
-    let text = SCENARIO.replace(
+    let text = scenario_toml().replace(
         "position = [40.0, 10.0, 10.0]",
         "position = [190.0, 190.0, 10.0]",
     );
@@ -643,7 +605,7 @@ fn verifier_catches_a_trajectory_through_a_building() {
         result(&s2, 2, &["Mover"], &WINNERS),
     ];
     let sum = summarize(&s2, &loaded(rs), &RunInfo::default());
-    assert!(!sum.verification.ok && !sum.verification.collision_free && !sum.ok);
+    assert!(!sum.verification.ok && !sum.verification.checks.collision_free && !sum.ok);
     assert!(
         sum.reason()
             .unwrap()
@@ -668,9 +630,9 @@ fn verifier_catches_speeding_a_wrong_start_and_a_bid_mismatch() {
     rs[1].legs[0].control_points[0][0][0] += 5.0;
     rs[2].legs[0].bid_arrival += 0.5;
     let sum = summarize(&s, &loaded(rs), &RunInfo::default());
-    assert!(!sum.verification.speed_ok);
-    assert!(!sum.verification.start_ok);
-    assert!(!sum.verification.bids_match);
+    assert!(!sum.verification.checks.speed_ok);
+    assert!(!sum.verification.checks.start_ok);
+    assert!(!sum.verification.checks.bids_match);
     assert!(!sum.agents[0].verification.as_ref().unwrap().ok);
     assert!(!sum.ok);
 }
@@ -868,7 +830,7 @@ fn cli(args: &[&str]) -> (i32, String, String) {
 fn cli_errors_are_one_line_exit_2_and_failures_exit_1() {
     let dir = tmp("cli");
     let cfg = dir.join("fixture.toml");
-    std::fs::write(&cfg, SCENARIO).unwrap();
+    std::fs::write(&cfg, scenario_toml()).unwrap();
     let cfg_s = cfg.to_str().unwrap();
     let missing = dir.join("nope");
     let (code, _, err) = cli(&[
@@ -975,16 +937,19 @@ fn bundle_building_counters_per_agent_and_in_total() {
     }
     let sum = summarize(&s, &loaded(rs), &RunInfo::default());
     assert_eq!(
-        (sum.agents[0].bid_candidates, sum.agents[0].bid_solved),
+        (
+            sum.agents[0].counters.bid_candidates,
+            sum.agents[0].counters.bid_solved
+        ),
         (40, 7)
     );
-    assert_eq!(sum.agents[0].bid_pruned, 33);
+    assert_eq!(sum.agents[0].counters.bid_pruned, 33);
     assert_eq!(
         (
-            sum.builds,
-            sum.bid_candidates,
-            sum.bid_solved,
-            sum.bid_pruned
+            sum.counters.builds,
+            sum.counters.bid_candidates,
+            sum.counters.bid_solved,
+            sum.counters.bid_pruned
         ),
         (6, 65, 32, 33)
     );
@@ -1012,7 +977,10 @@ fn bundle_building_counters_per_agent_and_in_total() {
     v.as_object_mut().unwrap().remove("bid_pruned");
     v["agents"][0].as_object_mut().unwrap().remove("bid_solved");
     let old: Summary = serde_json::from_value(v).unwrap();
-    assert_eq!((old.bid_pruned, old.agents[0].bid_solved), (0, 0));
+    assert_eq!(
+        (old.counters.bid_pruned, old.agents[0].counters.bid_solved),
+        (0, 0)
+    );
 }
 
 #[test]
@@ -1059,7 +1027,10 @@ fn scale_runs_medians_tables_and_plot() {
         (runs[0].first_bundle_median_s, runs[0].first_bundle_max_s),
         (Some(1.0), Some(2.0))
     );
-    assert_eq!((runs[0].bid_pruned, runs[0].bid_candidates), (18, 30));
+    assert_eq!(
+        (runs[0].counters.bid_pruned, runs[0].counters.bid_candidates),
+        (18, 30)
+    );
     assert!(!runs[3].ok && runs[3].reason.contains("no summary.json"));
     assert_eq!(runs[3].mission, "other");
 
@@ -1154,7 +1125,7 @@ fn a_split_brain_plan_with_a_task_in_two_paths_fails_loudly() {
     // The same through the CLI, from files on disk.
     let dir = tmp("split-brain");
     let cfg = dir.join("fixture.toml");
-    std::fs::write(&cfg, SCENARIO).unwrap();
+    std::fs::write(&cfg, scenario_toml()).unwrap();
     let run = dir.join("run");
     std::fs::create_dir_all(&run).unwrap();
     for r in &rs {

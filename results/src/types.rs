@@ -59,8 +59,11 @@ pub struct TaskView {
     pub bid: f64,
 }
 
-/// Message and fault counters.
+/// Message, fault and planning counters. Every counter defaults to 0, so
+/// files from before a counter existed still load; [`Counters::add`] sums
+/// them (a team's total), and the report keeps them in this one type.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct Counters {
     /// State messages published.
     pub messages_sent: u64,
@@ -77,65 +80,117 @@ pub struct Counters {
     /// Messages netem delivered twice.
     pub netem_duplicated: u64,
     /// Of `netem_dropped`: dropped by Bernoulli loss.
-    #[serde(default)]
     pub netem_dropped_loss: u64,
     /// Of `netem_dropped`: dropped by Gilbert-Elliott burst loss.
-    #[serde(default)]
     pub netem_dropped_burst: u64,
     /// Of `netem_dropped`: dropped because a partition separated the link.
-    #[serde(default)]
     pub netem_dropped_partition: u64,
     /// Messages netem held back behind later ones (explicit reordering).
-    #[serde(default)]
     pub netem_reordered: u64,
     /// Legs planned (ST-GCS solves, or straight-line computations).
     pub gcs_solves: u64,
     /// Legs answered from the scorer's cache.
     pub cache_hits: u64,
     /// Bundle builds finished and used.
-    #[serde(default)]
     pub builds: u64,
     /// Bundle builds abandoned because a newer message made them stale.
-    #[serde(default)]
     pub builds_abandoned: u64,
     /// Of `builds`: adopted although a newer message changed the state
     /// during them (after too many abandoned in a row), the messages
     /// replayed on the built state.
-    #[serde(default)]
     pub builds_adopted_stale: u64,
     /// (task, insertion position) candidates considered by bundle building,
     /// over every build of the committed state's agent.
-    #[serde(default)]
     pub bid_candidates: u64,
     /// Of `bid_candidates`: evaluated (their legs solved or cached).
-    #[serde(default)]
     pub bid_solved: u64,
     /// Of `bid_candidates`: pruned unevaluated, as their optimistic score
     /// could not win (`bid_candidates = bid_solved + bid_pruned`).
-    #[serde(default)]
     pub bid_pruned: u64,
     /// Of `messages_rejected`: a counter, timestamp or gossip counter above
     /// the receiver's clock plus the slack.
-    #[serde(default)]
     pub rejected_ahead: u64,
     /// Of `messages_rejected`: a bid above the scenario's largest.
-    #[serde(default)]
     pub rejected_bid: u64,
     /// Of `messages_rejected`: another mission's or scenario's digest.
-    #[serde(default)]
     pub rejected_foreign: u64,
     /// Of `messages_rejected`: on a peer's key from a second process with
     /// that peer's id (not the incarnation this agent follows).
-    #[serde(default)]
     pub rejected_duplicate: u64,
     /// Of `messages_rejected`: on this agent's own key from another session
     /// (a second process with its id, or a replay of its own messages).
-    #[serde(default)]
     pub rejected_own_key: u64,
     /// Messages replaced in the per-sender inbox by a newer one of the same
     /// sender before the loop read them (a flood costs one slot).
-    #[serde(default)]
     pub inbox_superseded: u64,
+}
+
+impl Counters {
+    /// Adds `other`'s counts to these: a team's total, a run's sum.
+    pub fn add(&mut self, other: &Counters) {
+        // Destructured, so that a new counter does not compile until it is summed here.
+        let Counters {
+            messages_sent,
+            messages_received,
+            messages_rejected,
+            messages_ignored,
+            netem_dropped,
+            netem_delayed,
+            netem_duplicated,
+            netem_dropped_loss,
+            netem_dropped_burst,
+            netem_dropped_partition,
+            netem_reordered,
+            gcs_solves,
+            cache_hits,
+            builds,
+            builds_abandoned,
+            builds_adopted_stale,
+            bid_candidates,
+            bid_solved,
+            bid_pruned,
+            rejected_ahead,
+            rejected_bid,
+            rejected_foreign,
+            rejected_duplicate,
+            rejected_own_key,
+            inbox_superseded,
+        } = other;
+        self.messages_sent += messages_sent;
+        self.messages_received += messages_received;
+        self.messages_rejected += messages_rejected;
+        self.messages_ignored += messages_ignored;
+        self.netem_dropped += netem_dropped;
+        self.netem_delayed += netem_delayed;
+        self.netem_duplicated += netem_duplicated;
+        self.netem_dropped_loss += netem_dropped_loss;
+        self.netem_dropped_burst += netem_dropped_burst;
+        self.netem_dropped_partition += netem_dropped_partition;
+        self.netem_reordered += netem_reordered;
+        self.gcs_solves += gcs_solves;
+        self.cache_hits += cache_hits;
+        self.builds += builds;
+        self.builds_abandoned += builds_abandoned;
+        self.builds_adopted_stale += builds_adopted_stale;
+        self.bid_candidates += bid_candidates;
+        self.bid_solved += bid_solved;
+        self.bid_pruned += bid_pruned;
+        self.rejected_ahead += rejected_ahead;
+        self.rejected_bid += rejected_bid;
+        self.rejected_foreign += rejected_foreign;
+        self.rejected_duplicate += rejected_duplicate;
+        self.rejected_own_key += rejected_own_key;
+        self.inbox_superseded += inbox_superseded;
+    }
+}
+
+impl<'a> std::iter::Sum<&'a Counters> for Counters {
+    fn sum<I: Iterator<Item = &'a Counters>>(counters: I) -> Counters {
+        counters.fold(Counters::default(), |mut total, c| {
+            total.add(c);
+            total
+        })
+    }
 }
 
 /// Everything one agent reports (`<out>/agent-<id>.json`).
@@ -248,4 +303,33 @@ pub enum TransportKind {
     /// Plain TCP, no authentication (`--insecure`).
     #[serde(rename = "tcp-insecure")]
     TcpInsecure,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn counters_add_every_field_and_old_files_load() {
+        // A distinct count in every field, through the JSON names.
+        let mut v = serde_json::to_value(Counters::default()).unwrap();
+        for (k, (_, x)) in v.as_object_mut().unwrap().iter_mut().enumerate() {
+            *x = (k as u64 + 1).into();
+        }
+        let c: Counters = serde_json::from_value(v).unwrap();
+        let twice: Counters = [c.clone(), c].iter().sum();
+        let v = serde_json::to_value(twice).unwrap();
+        for (k, (name, x)) in v.as_object().unwrap().iter().enumerate() {
+            assert_eq!(x.as_u64(), Some(2 * (k as u64 + 1)), "{name} not summed");
+        }
+        // A file from before most counters existed.
+        let old: Counters = serde_json::from_str(r#"{"messages_sent": 3}"#).unwrap();
+        assert_eq!(
+            old,
+            Counters {
+                messages_sent: 3,
+                ..Counters::default()
+            }
+        );
+    }
 }

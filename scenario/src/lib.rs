@@ -52,11 +52,17 @@ pub type Result<T, E = ScenarioError> = std::result::Result<T, E>;
 /// One agent with its defaults applied. Ids are 0.. in file order.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Agent {
+    /// Its index in [`Scenario::agents`]: the id of the wire and of `--id`.
     pub id: usize,
+    /// As in the file.
     pub name: String,
+    /// Position at t = 0 (m).
     pub start: Vec3,
+    /// m/s, the agent's own or the default.
     pub max_speed: f64,
+    /// Most tasks in its bundle, the agent's own or the default.
     pub capacity: usize,
+    /// Obstacles are inflated by this for it (m).
     pub radius: f64,
 }
 
@@ -65,12 +71,17 @@ pub struct Agent {
 pub struct Scenario {
     /// Where it was read from (for messages); `<inline>` for strings.
     pub source: PathBuf,
+    /// As in the file.
     pub mission: Mission,
+    /// Moving obstacles' end times are resolved (never `None`).
     pub world: World,
+    /// Defaults applied, ids 0.. in file order.
     pub agents: Vec<Agent>,
     /// Windows and moving-obstacle end times are resolved (never `None`).
     pub tasks: Vec<Task>,
-    pub planner: Planner,
+    /// As in the file, defaults filled in.
+    pub planner: PlannerSection,
+    /// As in the file, defaults filled in.
     pub comms: Comms,
     /// `None`: perfect links.
     pub netem: Option<NetemConfig>,

@@ -11,13 +11,20 @@ pub type Vec3 = [f64; 3];
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ScenarioFile {
+    /// `[mission]`: name, horizon, seed.
     pub mission: Mission,
+    /// `[world]`: the flyable box and its obstacles.
     pub world: World,
+    /// `[agent_defaults]`: what an `[[agents]]` entry does not say.
     pub agent_defaults: AgentDefaults,
+    /// `[[agents]]`, in id order.
     pub agents: Vec<AgentSpec>,
+    /// `[[tasks]]`, in id order.
     pub tasks: Vec<Task>,
+    /// `[planner]`; absent: every default.
     #[serde(default)]
-    pub planner: Planner,
+    pub planner: PlannerSection,
+    /// `[comms]`; absent: every default.
     #[serde(default)]
     pub comms: Comms,
     /// Absent means a perfect network (no emulated faults).
@@ -63,19 +70,24 @@ pub enum ObstacleKind {
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct StaticObstacle {
+    /// Unique among all obstacles, static and moving: messages name it.
     pub name: String,
     /// Only changes how it is drawn: both kinds are hard constraints.
     pub kind: ObstacleKind,
+    /// Lower corner (m).
     pub min: Vec3,
+    /// Upper corner (m).
     pub max: Vec3,
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct MovingObstacle {
+    /// Unique among all obstacles, static and moving: messages name it.
     pub name: String,
-    /// The box at t = 0 (it is only present during [start, end]).
+    /// The box's lower corner at t = 0 (it is only present during [start, end]).
     pub min: Vec3,
+    /// The box's upper corner at t = 0.
     pub max: Vec3,
     /// m/s; the box at time t is [min + v t, max + v t].
     pub velocity: Vec3,
@@ -123,13 +135,17 @@ pub struct AgentDefaults {
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct AgentSpec {
+    /// Unique among the agents: messages and reports name it.
     pub name: String,
     /// Position at t = 0 (m).
     pub start: Vec3,
+    /// Default: `agent_defaults.max_speed`.
     #[serde(default)]
     pub max_speed: Option<f64>,
+    /// Default: `agent_defaults.capacity`.
     #[serde(default)]
     pub capacity: Option<i64>,
+    /// Default: `agent_defaults.radius`.
     #[serde(default)]
     pub radius: Option<f64>,
 }
@@ -137,6 +153,7 @@ pub struct AgentSpec {
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Task {
+    /// Unique among the tasks: bundles and reports name it.
     pub name: String,
     /// Position at t = 0; at time t it is `position + velocity * t`.
     pub position: Vec3,
@@ -146,6 +163,7 @@ pub struct Task {
     /// [earliest, latest] arrival (s). Default [0, horizon] (filled at load).
     #[serde(default)]
     pub window: Option<[f64; 2]>,
+    /// What serving the task is worth: a bundle scores its rewards minus its cost.
     pub reward: f64,
     /// Service time at the task (s): the next leg departs this much later.
     #[serde(default)]
@@ -183,10 +201,14 @@ pub enum Bids {
     StraightLine,
 }
 
+/// The cost weights of a leg, by these names from the TOML to the solver:
+/// cost = time·T + distance·length + smooth·Σ‖Δ²s‖. Their one rule is
+/// [`Weights::validate`].
 #[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Weights {
-    /// Per second of flight. Must be > 0 for the planner's exact time cap.
+    /// Per second of flight. Must be > 0 in a scenario, for the planner's
+    /// exact time cap.
     pub time: f64,
     /// Per metre flown.
     pub distance: f64,
@@ -204,9 +226,54 @@ impl Default for Weights {
     }
 }
 
+/// A weight that breaks [`Weights::validate`]'s rule: which, and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BadWeight {
+    /// `time`, `distance` or `smooth`.
+    pub field: &'static str,
+    /// What is wrong, e.g. "must be >= 0, got -1".
+    pub message: String,
+}
+
+impl std::fmt::Display for BadWeight {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "weights.{}: {}", self.field, self.message)
+    }
+}
+
+impl Weights {
+    /// The one rule for cost weights, used wherever weights enter (the
+    /// scenario, the planner, the GCS problem, the straight-line scorer):
+    /// each finite and >= 0, and `time` > 0 where `time_required` (a
+    /// scenario: the planner's cost cap needs it; a GCS problem or a
+    /// planner alone may price distance only). The first bad one, in field
+    /// order, is reported.
+    pub fn validate(&self, time_required: bool) -> Result<(), BadWeight> {
+        for (field, v, positive) in [
+            ("time", self.time, time_required),
+            ("distance", self.distance, false),
+            ("smooth", self.smooth, false),
+        ] {
+            let message = if !v.is_finite() {
+                format!("must be a finite number, got {v}")
+            } else if positive && v <= 0.0 {
+                format!("must be > 0, got {v}")
+            } else if v < 0.0 {
+                format!("must be >= 0, got {v}")
+            } else {
+                continue;
+            };
+            return Err(BadWeight { field, message });
+        }
+        Ok(())
+    }
+}
+
+/// The `[planner]` section: how agents plan their legs and bid (the planner
+/// itself is `stgcs::Planner`).
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
-pub struct Planner {
+pub struct PlannerSection {
     /// Default "stgcs".
     #[serde(default)]
     pub bids: Bids,
@@ -216,6 +283,7 @@ pub struct Planner {
     /// Minimum time between consecutive control points, λε (s). Default 0.05.
     #[serde(default = "default_min_dt")]
     pub min_dt: f64,
+    /// The leg cost's weights. Default time 1, distance 0.02, smooth 0.01.
     #[serde(default)]
     pub weights: Weights,
     /// Distinct paths tried by randomised rounding. Default 10.
@@ -246,9 +314,9 @@ fn default_true() -> bool {
     true
 }
 
-impl Default for Planner {
+impl Default for PlannerSection {
     fn default() -> Self {
-        Planner {
+        PlannerSection {
             bids: Bids::default(),
             order: default_order(),
             min_dt: default_min_dt(),
@@ -309,6 +377,7 @@ impl<'de> Deserialize<'de> for Topology {
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Comms {
+    /// Who hears whom. Default "full".
     #[serde(default)]
     pub topology: Topology,
     /// Re-publish period: messages sent before discovery are lost. Default 100.

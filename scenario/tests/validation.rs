@@ -1,63 +1,32 @@
 //! Every rejection the scenario loader promises, and the accepted examples.
 
 use scenario::{Scenario, ScenarioError, Topology};
+use testkit::ScenarioToml;
 
-const BASE: &str = r#"
-[mission]
-name = "t"
-horizon = 60.0
-seed = 3
-
-[world]
-min = [0.0, 0.0, 0.0]
-max = [100.0, 100.0, 50.0]
-
-[[world.obstacles]]
-name = "b1"
-kind = "building"
-min = [40.0, 40.0, 0.0]
-max = [60.0, 60.0, 30.0]
-
-[[world.moving_obstacles]]
-name = "m1"
-min = [10.0, 80.0, 10.0]
-max = [14.0, 84.0, 14.0]
-velocity = [1.0, 0.0, 0.0]
-
-[agent_defaults]
-max_speed = 10.0
-capacity = 2
-radius = 0.5
-
-[[agents]]
-name = "a"
-start = [5.0, 5.0, 5.0]
-
-[[agents]]
-name = "b"
-start = [95.0, 5.0, 5.0]
-
-[[tasks]]
-name = "T1"
-position = [20.0, 20.0, 10.0]
-reward = 100.0
-
-[[tasks]]
-name = "T2"
-position = [80.0, 20.0, 10.0]
-velocity = [0.0, 1.0, 0.0]
-window = [0.0, 40.0]
-reward = 100.0
-"#;
+/// Two agents, two tasks (one moving), a building and a moving box; every
+/// case below breaks one thing of it.
+fn base() -> ScenarioToml {
+    ScenarioToml::new("t", 60.0)
+        .seed(3)
+        .world([0.0; 3], [100.0, 100.0, 50.0])
+        .building("b1", [40.0, 40.0, 0.0], [60.0, 60.0, 30.0])
+        .moving_obstacle("m1", [10.0, 80.0, 10.0], [14.0, 84.0, 14.0])
+        .velocity([1.0, 0.0, 0.0])
+        .agent("a", [5.0, 5.0, 5.0])
+        .agent("b", [95.0, 5.0, 5.0])
+        .task("T1", [20.0, 20.0, 10.0], 100.0)
+        .task("T2", [80.0, 20.0, 10.0], 100.0)
+        .velocity([0.0, 1.0, 0.0])
+        .window([0.0, 40.0])
+}
 
 fn load(text: &str) -> Result<Scenario, ScenarioError> {
     Scenario::from_toml(text, "case.toml")
 }
 
-/// Replaces the first occurrence of `from` (which must exist) in BASE.
+/// The base with the first `from` (which must exist) replaced by `to`.
 fn with(from: &str, to: &str) -> String {
-    assert!(BASE.contains(from), "test bug: {from:?} not in BASE");
-    BASE.replacen(from, to, 1)
+    base().replaced(from, to)
 }
 
 /// Asserts a rejection whose one-line message contains every needle.
@@ -76,7 +45,7 @@ fn rejects(text: &str, needles: &[&str]) {
 
 #[test]
 fn base_is_valid_and_resolved() {
-    let s = load(BASE).unwrap();
+    let s = load(&base().to_string()).unwrap();
     assert_eq!(s.agents.len(), 2);
     assert_eq!(s.agents[1].id, 1);
     assert_eq!(s.agents[1].capacity, 2);
@@ -197,7 +166,7 @@ fn negative_capacity() {
 
 #[test]
 fn zero_bezier_order() {
-    let t = format!("{BASE}\n[planner]\norder = 0\n");
+    let t = format!("{}\n[planner]\norder = 0\n", base());
     rejects(&t, &["planner.order", "0"]);
 }
 
@@ -308,16 +277,17 @@ fn duplicate_names() {
 #[test]
 fn unknown_topology() {
     rejects(
-        &format!("{BASE}\n[comms]\ntopology = \"mesh\"\n"),
+        &format!("{}\n[comms]\ntopology = \"mesh\"\n", base()),
         &["unknown topology \"mesh\""],
     );
     let s = load(&format!(
-        "{BASE}\n[comms]\ntopology = {{ range = 150.0 }}\n"
+        "{}\n[comms]\ntopology = {{ range = 150.0 }}\n",
+        base()
     ))
     .unwrap();
     assert_eq!(s.comms.topology, Topology::Range(150.0));
     rejects(
-        &format!("{BASE}\n[comms]\ntopology = {{ range = -1.0 }}\n"),
+        &format!("{}\n[comms]\ntopology = {{ range = -1.0 }}\n", base()),
         &["comms.topology.range"],
     );
 }
@@ -329,7 +299,7 @@ fn unknown_kind_and_bids() {
         &["unknown variant `tower`"],
     );
     rejects(
-        &format!("{BASE}\n[planner]\nbids = \"magic\"\n"),
+        &format!("{}\n[planner]\nbids = \"magic\"\n", base()),
         &["unknown variant `magic`"],
     );
 }
@@ -337,7 +307,8 @@ fn unknown_kind_and_bids() {
 #[test]
 fn netem_table() {
     let ok = format!(
-        "{BASE}\n[netem]\ndelay_ms = 100\njitter_ms = 50\nloss = 0.3\n[[netem.partitions]]\nstart_ms = 0\nend_ms = 3000\ngroups = [[0], [1]]\n"
+        "{}\n[netem]\ndelay_ms = 100\njitter_ms = 50\nloss = 0.3\n[[netem.partitions]]\nstart_ms = 0\nend_ms = 3000\ngroups = [[0], [1]]\n",
+        base()
     );
     let s = load(&ok).unwrap();
     let n = s.netem.unwrap();
@@ -345,18 +316,21 @@ fn netem_table() {
     assert!(n.partitions[0].active(10) && !n.partitions[0].active(3000));
     assert!(!n.partitions[0].same_side(0, 1));
     rejects(
-        &format!("{BASE}\n[netem]\nloss = 1.5\n"),
+        &format!("{}\n[netem]\nloss = 1.5\n", base()),
         &["netem.loss", "1.5"],
     );
     rejects(
-        &format!("{BASE}\n[[netem.partitions]]\nstart_ms = 0\ngroups = [[0], [7]]\n"),
+        &format!(
+            "{}\n[[netem.partitions]]\nstart_ms = 0\ngroups = [[0], [7]]\n",
+            base()
+        ),
         &["netem.partitions[0].groups", "7"],
     );
 }
 
 #[test]
 fn agent_id_out_of_range() {
-    let s = load(BASE).unwrap();
+    let s = load(&base().to_string()).unwrap();
     assert!(s.agent(1).is_ok());
     let msg = s.agent(2).unwrap_err().to_string();
     assert!(msg.contains("--id 2") && msg.contains("2 agents"), "{msg}");
@@ -364,7 +338,7 @@ fn agent_id_out_of_range() {
 
 #[test]
 fn topology_neighbours() {
-    let mut s = load(BASE).unwrap();
+    let mut s = load(&base().to_string()).unwrap();
     s.agents.push(s.agents[0].clone());
     s.agents.push(s.agents[0].clone());
     s.agents.push(s.agents[0].clone()); // 5 agents
@@ -380,8 +354,8 @@ fn topology_neighbours() {
 
 #[test]
 fn mission_hash_is_stable_and_sensitive() {
-    let a = load(BASE).unwrap();
-    let b = Scenario::from_toml(BASE, "elsewhere.toml").unwrap();
+    let a = load(&base().to_string()).unwrap();
+    let b = Scenario::from_toml(&base().to_string(), "elsewhere.toml").unwrap();
     assert_eq!(a.mission_hash(), b.mission_hash());
     let c = load(&with("seed = 3", "seed = 4")).unwrap();
     assert_ne!(a.mission_hash(), c.mission_hash());

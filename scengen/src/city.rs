@@ -1,7 +1,8 @@
 //! The city layout and its seeded random draw (no planner, no I/O).
 //!
 //! Layout: `blocks` square blocks of [`BLOCK`] m in rows of ⌈√blocks⌉,
-//! separated by (and surrounded with) streets [`STREET`] m wide. A short last
+//! separated by (and surrounded with) streets [`STREET`] m wide (with
+//! `--city-size`, both scaled so the world is that wide). A short last
 //! row leaves open ground. Each block is a building (one box over the whole
 //! block, height one of [`HEIGHTS`]), a park (empty) or a no-fly block (a box
 //! from the ground to the top of the world). Everything lies on the block and
@@ -15,11 +16,11 @@ use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use scenario::{
-    AgentDefaults, AgentSpec, Comms, Mission, MovingObstacle, ObstacleKind, Planner, ScenarioFile,
-    StaticObstacle, Task, Topology, World,
+    AgentDefaults, AgentSpec, Comms, Mission, MovingObstacle, ObstacleKind, PlannerSection,
+    ScenarioFile, StaticObstacle, Task, Topology, World,
 };
 
-use crate::{Error, GenConfig, Result};
+use crate::{Error, GenConfig, Result, VehicleLifetime};
 
 /// Side of a block (m).
 pub const BLOCK: f64 = 40.0;
@@ -35,8 +36,16 @@ pub const SPEEDS: [f64; 4] = [8.0, 10.0, 12.0, 15.0];
 pub const RADII: [f64; 3] = [0.5, 0.75, 1.0];
 /// Street vehicles (moving obstacles) are at most this tall (m); with the
 /// largest radius their inflated top stays below every agent start and
-/// every moving task.
+/// every moving task. Taller vehicles (`--vehicle-size`) lift both by the
+/// difference.
 pub const TRAFFIC_MAX_HEIGHT: f64 = 5.0;
+/// Length and width of a street vehicle (m) unless `--vehicle-size` is
+/// given; its height is then drawn from 3 m to [`TRAFFIC_MAX_HEIGHT`].
+pub const VEHICLE_LENGTH: f64 = 10.0;
+/// See [`VEHICLE_LENGTH`].
+pub const VEHICLE_WIDTH: f64 = 3.0;
+/// A street vehicle keeps this far from the world's ends (m).
+pub(crate) const TRAFFIC_MARGIN: f64 = 1.0;
 
 /// What a task is, for the header and the tests.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -73,6 +82,10 @@ pub struct City {
     pub rows: usize,
     /// Use of each block, row-major.
     pub blocks: Vec<BlockUse>,
+    /// Side of a block (m): [`BLOCK`] unless `--city-size` scales it.
+    pub block: f64,
+    /// Width of a street (m): [`STREET`] unless `--city-size` scales it.
+    pub street: f64,
 }
 
 /// Rounds to 1 mm so files print short, exact-looking numbers.
@@ -101,47 +114,63 @@ struct Street {
 }
 
 /// The block grid's shape.
-struct Grid {
+pub(crate) struct Grid {
     /// Blocks per row.
     cols: usize,
     /// Rows of blocks.
     rows: usize,
+    /// Side of a block (m), kept to twice the street width when scaled.
+    block: f64,
+    /// Width of a street (m).
+    pub(crate) street: f64,
     /// World extent in x and y (m).
-    size: [f64; 2],
+    pub(crate) size: [f64; 2],
 }
 
 impl Grid {
-    fn new(blocks: usize) -> Grid {
-        let cols = (blocks as f64).sqrt().ceil() as usize;
-        let rows = blocks.div_ceil(cols);
-        let pitch = BLOCK + STREET;
+    /// The grid of `cfg.blocks` blocks; with `cfg.city_size` the street
+    /// width is that width over 3 ⌈√blocks⌉ + 1, to the mm, and a block
+    /// twice it (the default 40 m blocks and 20 m streets, scaled).
+    pub(crate) fn new(cfg: &GenConfig) -> Grid {
+        let cols = (cfg.blocks as f64).sqrt().ceil() as usize;
+        let rows = cfg.blocks.div_ceil(cols);
+        let (block, street) = match cfg.city_size {
+            None => (BLOCK, STREET),
+            Some(w) => {
+                let u = mm(w / (3 * cols + 1) as f64);
+                (2.0 * u, u)
+            }
+        };
+        let pitch = block + street;
         Grid {
             cols,
             rows,
-            size: [cols as f64 * pitch + STREET, rows as f64 * pitch + STREET],
+            block,
+            street,
+            size: [cols as f64 * pitch + street, rows as f64 * pitch + street],
         }
     }
 
     /// Footprint (x0, y0, x1, y1) of block `i` (row-major).
     fn block(&self, i: usize) -> [f64; 4] {
         let (r, c) = (i / self.cols, i % self.cols);
-        let pitch = BLOCK + STREET;
-        let x0 = STREET + c as f64 * pitch;
-        let y0 = STREET + r as f64 * pitch;
-        [x0, y0, x0 + BLOCK, y0 + BLOCK]
+        let pitch = self.block + self.street;
+        let x0 = self.street + c as f64 * pitch;
+        let y0 = self.street + r as f64 * pitch;
+        [x0, y0, x0 + self.block, y0 + self.block]
     }
 
     fn streets(&self) -> Vec<Street> {
-        let pitch = BLOCK + STREET;
+        let pitch = self.block + self.street;
         let mut s: Vec<Street> = (0..=self.cols)
             .map(|k| Street {
                 vertical: true,
-                at: k as f64 * pitch + STREET / 2.0,
+                at: k as f64 * pitch + self.street / 2.0,
             })
             .collect();
         s.extend((0..=self.rows).map(|k| Street {
             vertical: false,
-            at: k as f64 * pitch + STREET / 2.0,
+            at: k as f64 * pitch + self.street / 2.0,
         }));
         s
     }
@@ -167,12 +196,19 @@ impl Grid {
 
 /// Lane offset from the centre line for travel in direction `dir` (±1):
 /// right-hand traffic, lanes at a quarter of the street width.
-fn lane(s: Street, dir: f64) -> f64 {
+fn lane(grid: &Grid, s: Street, dir: f64) -> f64 {
     if s.vertical {
-        dir * STREET / 4.0
+        dir * grid.street / 4.0
     } else {
-        -dir * STREET / 4.0
+        -dir * grid.street / 4.0
     }
+}
+
+/// How far agent starts and vehicle tasks are raised above their default
+/// heights so they stay clear of vehicles taller than [`TRAFFIC_MAX_HEIGHT`].
+fn lift(cfg: &GenConfig) -> f64 {
+    cfg.vehicle_size
+        .map_or(0.0, |[_, _, h]| (h - TRAFFIC_MAX_HEIGHT).max(0.0))
 }
 
 /// Unit vector along the street in direction `dir`.
@@ -186,20 +222,22 @@ fn along_unit(s: Street, dir: f64) -> [f64; 3] {
 
 /// Draws the city for `cfg` (which must have passed `validate`): blocks
 /// of [`BLOCK`] m in rows of ⌈√blocks⌉ with [`STREET`] m streets between and
-/// around them; each block a building (height from [`HEIGHTS`]), a park
+/// around them (scaled by `city_size`); each block a building (height from [`HEIGHTS`]), a park
 /// (1 in 6) or a no-fly column (1 in 12, at least one from 4 blocks); agents
 /// on streets at 8-14 m with speeds from [`SPEEDS`], radii from [`RADII`] and
 /// capacities around tasks / agents (summing to 1.2 x tasks or more); street
-/// vehicles in their lane over one pass of the street; 40 % rooftop, 25 %
+/// vehicles in their lane over one pass of the street (or the lifetime
+/// `vehicle_lifetime` asks for); 40 % rooftop, 25 %
 /// vehicle and the rest street tasks. Horizon: the fullest bundle of
-/// half-diagonal legs at the slowest speed, in tens of seconds (60..600).
+/// half-diagonal legs at the slowest speed, in tens of seconds (60..600),
+/// unless `cfg.horizon` sets it.
 ///
 /// With a range topology every start after the first is drawn within the
 /// range of an earlier one, so the agents' graph is connected (CBBA cannot
 /// agree across a split); a range too short for that is an error naming
 /// `--topology`.
 pub fn draw(cfg: &GenConfig) -> Result<City> {
-    let grid = Grid::new(cfg.blocks);
+    let grid = Grid::new(cfg);
     let top = HEIGHTS[HEIGHTS.len() - 1] + AIR_ABOVE;
     let (blocks, obstacles) = draw_blocks(cfg, &grid, top);
     let (agents, cap_base) = draw_agents(cfg, &grid)?;
@@ -211,7 +249,8 @@ pub fn draw(cfg: &GenConfig) -> Result<City> {
     // Long enough for the fullest bundle of half-diagonal legs at the
     // slowest speed, in whole tens of seconds.
     let diag = grid.size[0].hypot(grid.size[1]);
-    let horizon = ((0.5 * (cap_max + 1.0) * diag / v_min / 10.0).ceil() * 10.0).clamp(60.0, 600.0);
+    let drawn = ((0.5 * (cap_max + 1.0) * diag / v_min / 10.0).ceil() * 10.0).clamp(60.0, 600.0);
+    let horizon = cfg.horizon.unwrap_or(drawn);
     let moving_obstacles = draw_traffic(cfg, &grid, horizon);
     let (tasks, kinds) = draw_tasks(cfg, &grid, &blocks, horizon);
     let name = cfg
@@ -237,7 +276,7 @@ pub fn draw(cfg: &GenConfig) -> Result<City> {
         },
         agents,
         tasks,
-        planner: Planner::default(),
+        planner: PlannerSection::default(),
         comms: Comms {
             topology: cfg.topology.clone(),
             base_port: cfg.base_port,
@@ -251,6 +290,8 @@ pub fn draw(cfg: &GenConfig) -> Result<City> {
         cols: grid.cols,
         rows: grid.rows,
         blocks,
+        block: grid.block,
+        street: grid.street,
     })
 }
 
@@ -302,7 +343,8 @@ fn street_point(rng: &mut ChaCha8Rng, grid: &Grid, half_metres: (i32, i32)) -> [
     let s = streets[rng.gen_range(0..streets.len())];
     let len = grid.length(s);
     let along = r1(rng.gen_range(2.0..len - 2.0));
-    let across = r1(rng.gen_range(-(STREET / 2.0 - 2.0)..STREET / 2.0 - 2.0));
+    let half = grid.street / 2.0 - 2.0;
+    let across = r1(rng.gen_range(-half..half));
     let z = (rng.gen_range(half_metres.0..=half_metres.1) as f64) / 2.0;
     grid.point(s, along, across, z)
 }
@@ -317,6 +359,12 @@ const RANGE_TRIES: usize = 100_000;
 /// stays put when only the task count changes) and the default capacity.
 fn draw_agents(cfg: &GenConfig, grid: &Grid) -> Result<(Vec<AgentSpec>, i64)> {
     let mut rng = stream(cfg.seed, 2);
+    let lift = lift(cfg);
+    let start_point = |rng: &mut ChaCha8Rng| {
+        let mut p = street_point(rng, grid, (16, 28));
+        p[2] += lift;
+        p
+    };
     let mut agents: Vec<AgentSpec> = Vec::with_capacity(cfg.agents);
     let range = match cfg.topology {
         Topology::Range(r) => Some(r),
@@ -325,15 +373,16 @@ fn draw_agents(cfg: &GenConfig, grid: &Grid) -> Result<(Vec<AgentSpec>, i64)> {
     for i in 0..cfg.agents {
         let speed = SPEEDS[rng.gen_range(0..SPEEDS.len())];
         let radius = RADII[rng.gen_range(0..RADII.len())];
-        // A street point at 8-14 m, at least 5 m from the other starts (a
-        // bounded number of tries; the streets have room for thousands)
-        // and, with a range topology, within range of an earlier start.
+        // A street point at 8-14 m (plus the lift above tall vehicles), at
+        // least 5 m from the other starts (a bounded number of tries; the
+        // streets have room for thousands) and, with a range topology,
+        // within range of an earlier start.
         let d2 = |p: &[f64; 3], q: &[f64; 3]| (0..3).map(|k| (p[k] - q[k]).powi(2)).sum::<f64>();
         let apart = |p: &[f64; 3]| agents.iter().all(|a| d2(p, &a.start) >= 25.0);
         let linked = |p: &[f64; 3]| {
             range.is_none_or(|r| i == 0 || agents.iter().any(|a| d2(p, &a.start) <= r * r))
         };
-        let mut p = street_point(&mut rng, grid, (16, 28));
+        let mut p = start_point(&mut rng);
         let tries = if range.is_some() {
             RANGE_TRIES
         } else {
@@ -345,7 +394,7 @@ fn draw_agents(cfg: &GenConfig, grid: &Grid) -> Result<(Vec<AgentSpec>, i64)> {
                 found = true;
                 break;
             }
-            p = street_point(&mut rng, grid, (16, 28));
+            p = start_point(&mut rng);
         }
         if let (false, Some(r)) = (found, range) {
             return Err(Error::Config {
@@ -389,32 +438,50 @@ fn draw_agents(cfg: &GenConfig, grid: &Grid) -> Result<(Vec<AgentSpec>, i64)> {
 }
 
 /// Street traffic: boxes driving one pass of a street in their lane, inside
-/// the world for their whole lifetime (stream 3).
+/// the world for their whole lifetime (stream 3). Each vehicle draws the
+/// same numbers whatever the count, so more vehicles keep the first ones.
 fn draw_traffic(cfg: &GenConfig, grid: &Grid, horizon: f64) -> Vec<MovingObstacle> {
     let mut rng = stream(cfg.seed, 3);
     let streets = grid.streets();
-    let margin = 1.0;
+    let margin = TRAFFIC_MARGIN;
+    let (len_box, width) = cfg
+        .vehicle_size
+        .map_or((VEHICLE_LENGTH, VEHICLE_WIDTH), |[l, w, _]| (l, w));
     let mut moving_obstacles = Vec::with_capacity(cfg.moving_obstacles);
     for k in 0..cfg.moving_obstacles {
         let s = streets[rng.gen_range(0..streets.len())];
         let dir = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
-        let len_box = 10.0;
         let height = rng.gen_range(3..=TRAFFIC_MAX_HEIGHT as i32) as f64;
+        let height = cfg.vehicle_size.map_or(height, |[_, _, h]| h);
         let speed = (rng.gen_range(12..=24) as f64) / 2.0;
-        let start = rng.gen_range(0..=(horizon / 2.0) as i32) as f64;
         let l = grid.length(s);
         let run = l - 2.0 * margin - len_box;
-        let end = (start + run / speed).min(horizon);
-        let end = (end * 10.0).floor() / 10.0;
+        // Slower than drawn where the lifetime asks for more time on the
+        // street than one pass at that speed takes (to the mm/s, so the
+        // box never overruns the street).
+        let slow = |life: f64| speed.min((run / life * 1000.0).floor() / 1000.0);
+        let (speed, start, end) = match cfg.vehicle_lifetime {
+            VehicleLifetime::Pass => {
+                let start = rng.gen_range(0..=(horizon / 2.0) as i32) as f64;
+                let end = (start + run / speed).min(horizon);
+                (speed, start, (end * 10.0).floor() / 10.0)
+            }
+            VehicleLifetime::Full => (slow(horizon), 0.0, horizon),
+            VehicleLifetime::Seconds(lo, hi) => {
+                let life = r1(rng.gen_range(lo..=hi)).clamp(0.1, horizon);
+                let start = rng.gen_range(0..=(horizon - life).floor() as i32) as f64;
+                (slow(life), start, r1(start + life).min(horizon))
+            }
+        };
         // Box corner (lowest along-coordinate) when it appears.
         let a0 = if dir > 0.0 {
             margin
         } else {
             l - margin - len_box
         };
-        let off = lane(s, dir);
-        let lo_s = grid.point(s, a0, off - 1.5, 0.0);
-        let hi_s = grid.point(s, a0 + len_box, off + 1.5, height);
+        let off = lane(grid, s, dir);
+        let lo_s = grid.point(s, a0, off - width / 2.0, 0.0);
+        let hi_s = grid.point(s, a0 + len_box, off + width / 2.0, height);
         let (lo_s, hi_s) = (
             [lo_s[0].min(hi_s[0]), lo_s[1].min(hi_s[1]), 0.0],
             [lo_s[0].max(hi_s[0]), lo_s[1].max(hi_s[1]), height],
@@ -511,11 +578,11 @@ fn draw_tasks(
         let speed = ((rng.gen_range(8..=18) as f64) / 2.0)
             .min(((l - 4.0) / 10.0 * 1000.0).floor() / 1000.0);
         // Above the vehicle's roof, above any inflated traffic box.
-        let z = (rng.gen_range(14..=18) as f64) / 2.0;
+        let z = (rng.gen_range(14..=18) as f64) / 2.0 + lift(cfg);
         let t_a = rng.gen_range(0..=(0.4 * horizon) as i32) as f64;
         let t_b = ((t_a + (l - 4.0) / speed).min(horizon) * 10.0).floor() / 10.0;
         let a0 = if dir > 0.0 { 2.0 } else { l - 2.0 };
-        let p_a = grid.point(s, a0, lane(s, dir), z);
+        let p_a = grid.point(s, a0, lane(grid, s, dir), z);
         let u = along_unit(s, dir);
         let v = [u[0] * speed, u[1] * speed, 0.0];
         tasks.push(Task {

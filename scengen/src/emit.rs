@@ -4,7 +4,7 @@
 //! reads `"full"` / `{ range = r }`.
 
 use scenario::{
-    AgentDefaults, AgentSpec, Comms, Mission, Planner, ScenarioFile, Task, Topology, World,
+    AgentDefaults, AgentSpec, Comms, Mission, PlannerSection, ScenarioFile, Task, Topology, World,
 };
 use serde::Serialize;
 
@@ -18,7 +18,7 @@ struct FileOut<'a> {
     agent_defaults: &'a AgentDefaults,
     agents: &'a [AgentSpec],
     tasks: &'a [Task],
-    planner: &'a Planner,
+    planner: &'a PlannerSection,
     comms: CommsOut<'a>,
 }
 

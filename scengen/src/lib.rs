@@ -22,7 +22,7 @@ use scenario::{Scenario, ScenarioFile, Topology};
 
 pub use city::{
     draw, BlockUse, City, TaskKind, AIR_ABOVE, BLOCK, HEIGHTS, RADII, SPEEDS, STREET,
-    TRAFFIC_MAX_HEIGHT,
+    TRAFFIC_MAX_HEIGHT, VEHICLE_LENGTH, VEHICLE_WIDTH,
 };
 pub use emit::to_toml;
 pub use reach::{check as check_reachability, Reachability, TaskReach};
@@ -53,9 +53,10 @@ pub enum Error {
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
-/// Generator settings. Defaults: 36 blocks, 4 moving obstacles, full
-/// topology, base port 7800, name `city-<agents>x<tasks>-s<seed>`,
-/// reachability checked on one thread.
+/// Generator settings. Defaults: 36 blocks of [`BLOCK`] m with [`STREET`] m
+/// streets, 4 moving obstacles of today's size each driving one pass of its
+/// street, full topology, base port 7800, name
+/// `city-<agents>x<tasks>-s<seed>`, reachability checked on one thread.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GenConfig {
     /// Agents in the team (1..=1000).
@@ -68,6 +69,19 @@ pub struct GenConfig {
     pub blocks: usize,
     /// Street vehicles as moving obstacles (0..=200).
     pub moving_obstacles: usize,
+    /// Every vehicle's length, width and height (m); `None`: [`VEHICLE_LENGTH`]
+    /// x [`VEHICLE_WIDTH`] with a height drawn from 3 to [`TRAFFIC_MAX_HEIGHT`]
+    /// m. Heavy-traffic worlds need bigger boxes than the default draws.
+    pub vehicle_size: Option<[f64; 3]>,
+    /// How long each vehicle stays in the world (default: one pass).
+    pub vehicle_lifetime: VehicleLifetime,
+    /// The world's width along x (m); `None`: what [`BLOCK`] m blocks and
+    /// [`STREET`] m streets give. Blocks and streets scale together.
+    pub city_size: Option<f64>,
+    /// `mission.horizon` (s, 10..=3600); `None`: long enough for the
+    /// fullest bundle (see [`draw`]). A world drawn to match another's
+    /// horizon needs it.
+    pub horizon: Option<f64>,
     /// `comms.topology`.
     pub topology: Topology,
     /// `comms.base_port`: agent i listens on base_port + i. The default,
@@ -90,6 +104,10 @@ impl Default for GenConfig {
             seed: 0,
             blocks: 36,
             moving_obstacles: 4,
+            vehicle_size: None,
+            vehicle_lifetime: VehicleLifetime::Pass,
+            city_size: None,
+            horizon: None,
             topology: Topology::Full,
             base_port: 7800,
             name: None,
@@ -116,6 +134,7 @@ impl GenConfig {
         range("--blocks", self.blocks, 1, 400)?;
         range("--moving-obstacles", self.moving_obstacles, 0, 200)?;
         range("--threads", self.threads, 1, 64)?;
+        self.validate_city()?;
         if self.base_port as usize + self.agents > u16::MAX as usize {
             return Err(Error::Config {
                 flag: "--base-port",
@@ -145,6 +164,146 @@ impl GenConfig {
             }
         }
         Ok(())
+    }
+
+    /// The city size and the vehicles' shape and lifetime: vehicles must
+    /// fit their half of a street, leave room to drive on the shortest
+    /// street, and stay below the lowest roof (starts and vehicle tasks
+    /// are lifted above them).
+    fn validate_city(&self) -> Result<()> {
+        let bad = |flag: &'static str, value: String, message: String| {
+            Err(Error::Config {
+                flag,
+                value,
+                message,
+            })
+        };
+        if let Some(w) = self.city_size {
+            let base = city::Grid::new(&GenConfig {
+                city_size: None,
+                ..self.clone()
+            })
+            .size[0];
+            let (lo, hi) = (0.5 * base, 4.0 * base);
+            if !(w.is_finite() && lo <= w && w <= hi) {
+                return bad(
+                    "--city-size",
+                    w.to_string(),
+                    format!(
+                        "must be in {lo}..={hi} m for {} blocks (half to four times the default {base} m)",
+                        self.blocks
+                    ),
+                );
+            }
+        }
+        if let Some(h) = self.horizon {
+            if !(h.is_finite() && (10.0..=3600.0).contains(&h)) {
+                return bad("--horizon", h.to_string(), "must be in 10..=3600 s".into());
+            }
+        }
+        if let VehicleLifetime::Seconds(a, b) = self.vehicle_lifetime {
+            if !(a.is_finite() && b.is_finite() && 0.0 < a && a <= b) {
+                return bad(
+                    "--vehicle-lifetime",
+                    self.vehicle_lifetime.to_string(),
+                    "the lifetimes must be finite with 0 < first <= second".into(),
+                );
+            }
+        }
+        let Some([l, w, h]) = self.vehicle_size else {
+            return Ok(());
+        };
+        let grid = city::Grid::new(self);
+        let value = format!("{l}x{w}x{h}");
+        let shortest = grid.size[0].min(grid.size[1]) - 2.0 * city::TRAFFIC_MARGIN;
+        // The first rule broken, in this order.
+        let rules = [
+            (
+                !([l, w, h].iter().all(|x| x.is_finite() && *x > 0.0)),
+                "every size must be a finite number of metres > 0".to_string(),
+            ),
+            (
+                l >= shortest,
+                format!("a vehicle {l} m long cannot drive the shortest street ({shortest} m between the world's ends)"),
+            ),
+            (
+                w > grid.street / 2.0,
+                format!(
+                    "a vehicle {w} m wide does not fit its lane (half the {} m street); use a larger --city-size",
+                    grid.street
+                ),
+            ),
+            (
+                h > HEIGHTS[0],
+                format!("a vehicle {h} m tall is above the lowest roof ({} m)", HEIGHTS[0]),
+            ),
+        ];
+        match rules.into_iter().find(|(broken, _)| *broken) {
+            Some((_, message)) => bad("--vehicle-size", value, message),
+            None => Ok(()),
+        }
+    }
+}
+
+/// How long a street vehicle stays in the world (`--vehicle-lifetime`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum VehicleLifetime {
+    /// One pass of its street at its drawn speed (6-12 m/s), appearing in
+    /// the first half of the horizon: the default, today's traffic.
+    #[default]
+    Pass,
+    /// The whole horizon, driving its street slowly enough to stay on it.
+    Full,
+    /// Seconds drawn from lo..=hi (to 0.1 s, at most the horizon), also
+    /// slowed to stay on its street.
+    Seconds(f64, f64),
+}
+
+impl std::fmt::Display for VehicleLifetime {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            VehicleLifetime::Pass => write!(f, "pass"),
+            VehicleLifetime::Full => write!(f, "full"),
+            VehicleLifetime::Seconds(a, b) => write!(f, "{a}..{b}"),
+        }
+    }
+}
+
+/// Parses `--vehicle-lifetime`: `pass`, `full` or `S..S` (seconds).
+pub fn parse_vehicle_lifetime(s: &str) -> std::result::Result<VehicleLifetime, String> {
+    let bad = || format!("{s:?}: expected pass, full or SECONDS..SECONDS (e.g. 30..90)");
+    match s {
+        "pass" => Ok(VehicleLifetime::Pass),
+        "full" => Ok(VehicleLifetime::Full),
+        _ => {
+            let (a, b) = s.split_once("..").ok_or_else(bad)?;
+            let (a, b): (f64, f64) = (a.parse().map_err(|_| bad())?, b.parse().map_err(|_| bad())?);
+            if a.is_finite() && b.is_finite() && 0.0 < a && a <= b {
+                Ok(VehicleLifetime::Seconds(a, b))
+            } else {
+                Err(format!(
+                    "{s:?}: the lifetimes must be finite with 0 < first <= second"
+                ))
+            }
+        }
+    }
+}
+
+/// Parses `--vehicle-size`: `LxWxH` in metres, each finite and > 0 (the
+/// ranges that fit the streets are checked by [`GenConfig::validate`]).
+pub fn parse_vehicle_size(s: &str) -> std::result::Result<[f64; 3], String> {
+    let bad = || format!("{s:?}: expected LENGTHxWIDTHxHEIGHT in metres (e.g. 15x12x10)");
+    let v: Vec<f64> = s
+        .split('x')
+        .map(|p| p.parse::<f64>())
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|_| bad())?;
+    match v[..] {
+        [l, w, h] if [l, w, h].iter().all(|x| x.is_finite() && *x > 0.0) => Ok([l, w, h]),
+        [_, _, _] => Err(format!(
+            "{s:?}: every size must be a finite number of metres > 0"
+        )),
+        _ => Err(bad()),
     }
 }
 
@@ -276,17 +435,32 @@ fn header(
     } else {
         String::new()
     };
+    // Said only when asked for, so default files keep their header.
+    let mut vehicles = Vec::new();
+    if let Some([l, w, h]) = cfg.vehicle_size {
+        vehicles.push(format!("{l} x {w} x {h} m"));
+    }
+    match cfg.vehicle_lifetime {
+        VehicleLifetime::Pass => {}
+        VehicleLifetime::Full => vehicles.push("present for the whole horizon".into()),
+        VehicleLifetime::Seconds(a, b) => vehicles.push(format!("present for {a}-{b} s")),
+    }
+    let vehicles = if vehicles.is_empty() {
+        String::new()
+    } else {
+        format!(" ({})", vehicles.join(", "))
+    };
     let mut h = vec![
         "Generated by cbba-scenario (crate scengen); this command makes this file again:".into(),
         format!("  {command}"),
         format!(
             "City: {} x {} grid of {} blocks of {} m, streets {} m wide; buildings: {buildings}{heights}, \
-             parks: {parks}, no-fly blocks: {nofly}, street vehicles (moving obstacles): {}.",
+             parks: {parks}, no-fly blocks: {nofly}, street vehicles (moving obstacles): {}{vehicles}.",
             city.cols,
             city.rows,
             cfg.blocks,
-            BLOCK,
-            STREET,
+            city.block,
+            city.street,
             file.world.moving_obstacles.len()
         ),
         format!(

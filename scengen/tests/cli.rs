@@ -32,132 +32,75 @@ const SMALL: [&str; 9] = [
 
 #[test]
 fn bad_arguments_exit_2_with_a_message_naming_them() {
-    let cases: &[(&[&str], &str)] = &[
-        (&[], "Usage"),
-        (&["plan"], "plan"),
-        (&["gen", "--tasks", "5", "--seed", "1"], "--agents"),
+    // Each case: the arguments, split at spaces, and what stderr must name.
+    let cases: &[(&str, &str)] = &[
+        ("", "Usage"),
+        ("plan", "plan"),
+        ("gen --tasks 5 --seed 1", "--agents"),
+        ("gen --agents x --tasks 5 --seed 1", "--agents"),
+        ("gen --agents 0 --tasks 5 --seed 1", "--agents 0"),
+        ("gen --agents 2 --tasks 0 --seed 1", "--tasks 0"),
+        ("gen --agents 2 --tasks 5 --seed -1", "--seed"),
+        ("gen --agents 2 --tasks 5 --seed 1 --blocks 0", "--blocks 0"),
+        ("gen --agents 2 --tasks 5 --seed 1 --topology mesh", "mesh"),
         (
-            &["gen", "--agents", "x", "--tasks", "5", "--seed", "1"],
-            "--agents",
-        ),
-        (
-            &["gen", "--agents", "0", "--tasks", "5", "--seed", "1"],
-            "--agents 0",
-        ),
-        (
-            &["gen", "--agents", "2", "--tasks", "0", "--seed", "1"],
-            "--tasks 0",
-        ),
-        (
-            &["gen", "--agents", "2", "--tasks", "5", "--seed", "-1"],
-            "--seed",
-        ),
-        (
-            &[
-                "gen", "--agents", "2", "--tasks", "5", "--seed", "1", "--blocks", "0",
-            ],
-            "--blocks 0",
-        ),
-        (
-            &[
-                "gen",
-                "--agents",
-                "2",
-                "--tasks",
-                "5",
-                "--seed",
-                "1",
-                "--topology",
-                "mesh",
-            ],
-            "mesh",
-        ),
-        (
-            &[
-                "gen",
-                "--agents",
-                "2",
-                "--tasks",
-                "5",
-                "--seed",
-                "1",
-                "--topology",
-                "range:-3",
-            ],
+            "gen --agents 2 --tasks 5 --seed 1 --topology range:-3",
             "range:-3",
         ),
         (
-            &[
-                "gen",
-                "--agents",
-                "3",
-                "--tasks",
-                "5",
-                "--seed",
-                "1",
-                "--topology",
-                "range:4",
-                "--no-check",
-            ],
+            "gen --agents 3 --tasks 5 --seed 1 --topology range:4 --no-check",
             "--topology range:4",
         ),
         (
-            &[
-                "gen",
-                "--agents",
-                "9",
-                "--tasks",
-                "5",
-                "--seed",
-                "1",
-                "--base-port",
-                "65530",
-            ],
+            "gen --agents 9 --tasks 5 --seed 1 --base-port 65530",
             "--base-port 65530",
         ),
         (
-            &[
-                "gen",
-                "--agents",
-                "2",
-                "--tasks",
-                "5",
-                "--seed",
-                "1",
-                "--base-port",
-                "70000",
-            ],
+            "gen --agents 2 --tasks 5 --seed 1 --base-port 70000",
             "--base-port",
         ),
+        ("gen --agents 2 --tasks 5 --seed 1 --name a/b", "--name"),
         (
-            &[
-                "gen", "--agents", "2", "--tasks", "5", "--seed", "1", "--name", "a/b",
-            ],
-            "--name",
-        ),
-        (
-            &[
-                "gen",
-                "--agents",
-                "2",
-                "--tasks",
-                "5",
-                "--seed",
-                "1",
-                "--threads",
-                "0",
-            ],
+            "gen --agents 2 --tasks 5 --seed 1 --threads 0",
             "--threads 0",
         ),
+        ("gen --agents 2 --tasks 5 --seed 1 --bogus", "--bogus"),
         (
-            &[
-                "gen", "--agents", "2", "--tasks", "5", "--seed", "1", "--bogus",
-            ],
-            "--bogus",
+            "gen --agents 2 --tasks 5 --seed 1 --vehicle-size 15x12",
+            "--vehicle-size",
+        ),
+        (
+            "gen --agents 2 --tasks 5 --seed 1 --vehicle-size 15x12x-1",
+            "--vehicle-size",
+        ),
+        (
+            "gen --agents 2 --tasks 5 --seed 1 --vehicle-size 15x12x10 --no-check",
+            "--vehicle-size 15x12x10",
+        ),
+        (
+            "gen --agents 2 --tasks 5 --seed 1 --vehicle-lifetime always",
+            "--vehicle-lifetime",
+        ),
+        (
+            "gen --agents 2 --tasks 5 --seed 1 --vehicle-lifetime 9..3",
+            "--vehicle-lifetime",
+        ),
+        (
+            "gen --agents 2 --tasks 5 --seed 1 --city-size wide",
+            "--city-size",
+        ),
+        (
+            "gen --agents 2 --tasks 5 --seed 1 --horizon 1e9 --no-check",
+            "--horizon 1000000000",
+        ),
+        (
+            "gen --agents 2 --tasks 5 --seed 1 --city-size 10 --no-check",
+            "--city-size 10",
         ),
     ];
-    for (args, needle) in cases {
-        let o = run(args);
+    for (line, needle) in cases {
+        let args: Vec<&str> = line.split_whitespace().collect();
+        let o = run(&args);
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
         assert!(err.contains(needle), "{args:?}: {err:?} lacks {needle:?}");
@@ -290,4 +233,45 @@ fn city_10x30_is_remade_by_its_header_command() {
 #[test]
 fn city_20x60_is_remade_by_its_header_command() {
     remade("configs/city-20x60.toml");
+}
+
+#[test]
+fn heavy_traffic_options_are_recorded_and_drawn() {
+    let args = [
+        "gen",
+        "--agents",
+        "4",
+        "--tasks",
+        "8",
+        "--seed",
+        "26",
+        "--city-size",
+        "570",
+        "--moving-obstacles",
+        "6",
+        "--vehicle-size",
+        "15x12x10",
+        "--vehicle-lifetime",
+        "full",
+        "--horizon",
+        "150",
+        "--no-check",
+    ];
+    let o = run(&args);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert!(text.contains(&format!("#   cbba-scenario {}\n", args.join(" "))));
+    assert!(text.contains("blocks of 60 m, streets 30 m wide"));
+    assert!(text.contains("(moving obstacles): 6 (15 x 12 x 10 m, present for the whole horizon)."));
+    let sc = Scenario::from_toml(&text, "stdout").unwrap();
+    assert_eq!(sc.world.max[0], 570.0);
+    assert_eq!(sc.world.moving_obstacles.len(), 6);
+    let h = sc.mission.horizon;
+    assert_eq!(h, 150.0);
+    assert!(sc
+        .world
+        .moving_obstacles
+        .iter()
+        .all(|m| m.start == 0.0 && m.end == Some(h) && m.max[2] == 10.0));
+    assert_eq!(run(&args).stdout, text.as_bytes());
 }

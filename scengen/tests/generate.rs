@@ -4,7 +4,9 @@
 //! reachability check keeps reachable tasks and drops the others with a note.
 
 use scenario::{ObstacleKind, Scenario, StaticObstacle, Task, Topology};
-use scengen::{draw, finish, generate, BlockUse, GenConfig, TaskKind, BLOCK, RADII};
+use scengen::{
+    draw, finish, generate, BlockUse, GenConfig, TaskKind, VehicleLifetime, BLOCK, RADII,
+};
 
 fn cfg(agents: usize, tasks: usize, seed: u64, blocks: usize, moving: usize) -> GenConfig {
     GenConfig {
@@ -117,8 +119,9 @@ fn check_promises(c: &GenConfig, g: &scengen::Generated) {
         .filter(|b| matches!(b, BlockUse::Building(_)))
         .count();
     assert_eq!(buildings, n_b);
+    assert!(c.city_size.is_some() || g.city.block == BLOCK);
     for o in &sc.world.obstacles {
-        assert!((o.max[0] - o.min[0] - BLOCK).abs() < 1e-9);
+        assert!((o.max[0] - o.min[0] - g.city.block).abs() < 1e-9);
         match o.kind {
             ObstacleKind::NoFly => assert_eq!(o.max[2], sc.world.max[2]),
             ObstacleKind::Building => assert!(o.max[2] + 2.0 * r_max < sc.world.max[2]),
@@ -165,6 +168,14 @@ fn check_promises(c: &GenConfig, g: &scengen::Generated) {
                 assert!(t.is_moving() && w1 - w0 >= 10.0, "{}", t.name);
                 // Above the traffic.
                 assert!(t.position[2] > scengen::TRAFFIC_MAX_HEIGHT + r_max);
+                for m in &sc.world.moving_obstacles {
+                    assert!(
+                        t.position[2] > m.max[2] + r_max,
+                        "{} under {}",
+                        t.name,
+                        m.name
+                    );
+                }
             }
         }
         // Clear of every static box inflated by the largest radius over
@@ -279,7 +290,15 @@ fn more_tasks_keep_the_same_blocks_and_team() {
 
 #[test]
 fn bad_settings_are_rejected_naming_the_flag() {
-    let cases: [(GenConfig, &str); 8] = [
+    let size = |v: [f64; 3], blocks: usize| GenConfig {
+        vehicle_size: Some(v),
+        ..cfg(2, 5, 0, blocks, 1)
+    };
+    let city = |w: f64| GenConfig {
+        city_size: Some(w),
+        ..cfg(2, 5, 0, 36, 1)
+    };
+    let cases: [(GenConfig, &str); 16] = [
         (cfg(0, 5, 0, 9, 0), "--agents 0"),
         (cfg(2, 0, 0, 9, 0), "--tasks 0"),
         (cfg(2, 5, 0, 0, 0), "--blocks 0"),
@@ -306,6 +325,36 @@ fn bad_settings_are_rejected_naming_the_flag() {
                 ..cfg(3, 5, 0, 9, 0)
             },
             "--topology range:4",
+        ),
+        (city(100.0), "--city-size 100: must be in 190..=1520 m"),
+        (city(f64::NAN), "--city-size NaN"),
+        // 12 m wide needs a 24 m street: the default 20 m is too narrow.
+        (
+            size([15.0, 12.0, 10.0], 36),
+            "--vehicle-size 15x12x10: a vehicle 12 m wide does not fit its lane",
+        ),
+        (
+            size([10.0, 3.0, 25.0], 36),
+            "--vehicle-size 10x3x25: a vehicle 25 m tall",
+        ),
+        (
+            size([79.0, 3.0, 3.0], 1),
+            "--vehicle-size 79x3x3: a vehicle 79 m long",
+        ),
+        (size([0.0, 3.0, 3.0], 9), "--vehicle-size 0x3x3"),
+        (
+            GenConfig {
+                vehicle_lifetime: VehicleLifetime::Seconds(30.0, 10.0),
+                ..cfg(2, 5, 0, 9, 1)
+            },
+            "--vehicle-lifetime 30..10",
+        ),
+        (
+            GenConfig {
+                horizon: Some(5.0),
+                ..cfg(2, 5, 0, 9, 1)
+            },
+            "--horizon 5: must be in 10..=3600 s",
         ),
     ];
     for (c, needle) in cases {
@@ -431,4 +480,188 @@ fn unreachable_tasks_are_dropped_with_a_note_in_the_header() {
     assert!(g
         .text
         .contains(&format!("{} of 8 tasks reached", 8 - dropped.len())));
+}
+
+/// The heavy-traffic shape of issue 26: big vehicles for the whole horizon
+/// on a 570 m city of 36 blocks.
+fn heavy(seed: u64, moving: usize) -> GenConfig {
+    GenConfig {
+        vehicle_size: Some([15.0, 12.0, 10.0]),
+        vehicle_lifetime: VehicleLifetime::Full,
+        city_size: Some(570.0),
+        ..cfg(12, 36, seed, 36, moving)
+    }
+}
+
+#[test]
+fn city_size_scales_blocks_and_streets_to_the_width_asked_for() {
+    for seed in 0..4 {
+        let c = GenConfig {
+            city_size: Some(570.0),
+            ..cfg(12, 36, seed, 36, 4)
+        };
+        let g = generate(&c, "test").unwrap();
+        check_promises(&c, &g);
+        let w = &g.scenario.world;
+        assert_eq!((w.max[0], w.max[1]), (570.0, 570.0));
+        assert_eq!((g.city.block, g.city.street), (60.0, 30.0));
+        assert!(g.text.contains("36 blocks of 60 m, streets 30 m wide"));
+        // The same blocks' uses as the default city of this seed, scaled.
+        let d = generate(&cfg(12, 36, seed, 36, 4), "test").unwrap();
+        assert_eq!(g.city.blocks, d.city.blocks);
+    }
+    // A width that is no whole number of mm per street: the nearest mm.
+    let c = GenConfig {
+        city_size: Some(301.0),
+        ..cfg(3, 6, 1, 9, 1)
+    };
+    let g = generate(&c, "test").unwrap();
+    check_promises(&c, &g);
+    assert!((g.scenario.world.max[0] - 301.0).abs() < 0.01);
+}
+
+#[test]
+fn vehicle_size_gives_every_vehicle_that_box_and_lifts_what_flies_above() {
+    for seed in 0..4 {
+        let c = heavy(seed, 10);
+        let g = generate(&c, "test").unwrap();
+        check_promises(&c, &g);
+        for m in &g.scenario.world.moving_obstacles {
+            let d: Vec<f64> = (0..3).map(|k| m.max[k] - m.min[k]).collect();
+            let (along, across) = if m.velocity[0] != 0.0 {
+                (d[0], d[1])
+            } else {
+                (d[1], d[0])
+            };
+            assert!((along - 15.0).abs() < 1e-6, "{}: {d:?}", m.name);
+            assert!((across - 12.0).abs() < 1e-6, "{}: {d:?}", m.name);
+            assert_eq!((m.min[2], m.max[2]), (0.0, 10.0));
+        }
+        // Starts at 8-14 m over 5 m traffic become 13-19 m over 10 m traffic.
+        for a in &g.scenario.agents {
+            assert!((13.0..=19.0).contains(&a.start[2]), "{}", a.name);
+        }
+        assert!(g
+            .text
+            .contains("moving obstacles): 10 (15 x 12 x 10 m, present for the whole horizon)."));
+    }
+}
+
+#[test]
+fn a_horizon_given_is_the_mission_horizon_and_the_vehicles_span_it() {
+    for (seed, h) in [(0, 150.0), (1, 75.5), (2, 900.0)] {
+        let c = GenConfig {
+            horizon: Some(h),
+            ..heavy(seed, 4)
+        };
+        let g = generate(&c, "test").unwrap();
+        check_promises(&c, &g);
+        assert_eq!(g.scenario.mission.horizon, h);
+        for m in &g.scenario.world.moving_obstacles {
+            assert_eq!((m.start, m.end), (0.0, Some(h)), "{}", m.name);
+        }
+    }
+}
+
+#[test]
+fn a_full_lifetime_keeps_every_vehicle_on_its_street_for_the_whole_horizon() {
+    for seed in 0..4 {
+        let c = GenConfig {
+            vehicle_lifetime: VehicleLifetime::Full,
+            ..cfg(10, 30, seed, 36, 30)
+        };
+        let g = generate(&c, "test").unwrap();
+        check_promises(&c, &g);
+        let h = g.scenario.mission.horizon;
+        for m in &g.scenario.world.moving_obstacles {
+            assert_eq!((m.start, m.end), (0.0, Some(h)), "{}", m.name);
+            assert!(
+                m.velocity.iter().any(|v| *v != 0.0),
+                "{} stands still",
+                m.name
+            );
+        }
+    }
+}
+
+#[test]
+fn drawn_lifetimes_lie_in_the_range_asked_for() {
+    for seed in 0..4 {
+        let c = GenConfig {
+            vehicle_lifetime: VehicleLifetime::Seconds(20.0, 45.5),
+            ..cfg(6, 12, seed, 16, 20)
+        };
+        let g = generate(&c, "test").unwrap();
+        check_promises(&c, &g);
+        for m in &g.scenario.world.moving_obstacles {
+            let life = m.end.unwrap() - m.start;
+            assert!(
+                (20.0 - 1e-9..=45.5 + 1e-9).contains(&life),
+                "{}: {life}",
+                m.name
+            );
+        }
+        assert!(g.text.contains("(present for 20-45.5 s)."));
+    }
+}
+
+#[test]
+fn more_vehicles_keep_the_first_ones() {
+    for (a, b) in [(1, 4), (4, 10), (10, 30), (30, 100)] {
+        let x = draw(&heavy(26, a)).unwrap().file.world.moving_obstacles;
+        let y = draw(&heavy(26, b)).unwrap().file.world.moving_obstacles;
+        assert_eq!(x[..], y[..a]);
+    }
+    let x = draw(&cfg(10, 30, 3, 36, 4)).unwrap().file.world;
+    let y = draw(&cfg(10, 30, 3, 36, 12)).unwrap().file.world;
+    assert_eq!(x.moving_obstacles[..], y.moving_obstacles[..4]);
+}
+
+#[test]
+fn default_options_draw_the_same_file_as_before_they_existed() {
+    // Spelled out, the defaults are the defaults.
+    let c = cfg(10, 30, 9, 30, 4);
+    let spelled = GenConfig {
+        vehicle_size: None,
+        vehicle_lifetime: VehicleLifetime::Pass,
+        city_size: None,
+        horizon: None,
+        ..c.clone()
+    };
+    assert_eq!(c, spelled);
+    let g = generate(&c, "cmd").unwrap();
+    assert!(g.text.contains("blocks of 40 m, streets 20 m wide"));
+    assert!(g.text.contains("street vehicles (moving obstacles): 4.\n"));
+}
+
+#[test]
+fn heavy_worlds_are_deterministic_and_reached_by_the_planner() {
+    let c = GenConfig {
+        check: true,
+        vehicle_size: Some([12.0, 8.0, 8.0]),
+        vehicle_lifetime: VehicleLifetime::Full,
+        city_size: Some(300.0),
+        ..cfg(3, 6, 2, 9, 3)
+    };
+    let g = generate(&c, "t").unwrap();
+    let r = g.reach.as_ref().unwrap();
+    assert!(r.tasks.iter().all(|t| t.rejected == 0), "{:?}", r.tasks);
+    assert!(g.scenario.tasks.len() >= 4, "{:?}", g.notes);
+    assert_eq!(generate(&c, "t").unwrap().text, g.text);
+}
+
+#[test]
+fn vehicle_options_parse_and_reject_what_they_cannot_read() {
+    use scengen::{parse_vehicle_lifetime as life, parse_vehicle_size as size};
+    assert_eq!(size("15x12x10"), Ok([15.0, 12.0, 10.0]));
+    assert_eq!(size("2.5x1x1.5"), Ok([2.5, 1.0, 1.5]));
+    for s in ["15x12", "15x12x10x1", "ax1x1", "", "1x-1x1", "1x1xinf"] {
+        assert!(size(s).is_err(), "{s}");
+    }
+    assert_eq!(life("pass"), Ok(VehicleLifetime::Pass));
+    assert_eq!(life("full"), Ok(VehicleLifetime::Full));
+    assert_eq!(life("30..90"), Ok(VehicleLifetime::Seconds(30.0, 90.0)));
+    for s in ["always", "30", "90..30", "0..5", "a..b", "-1..2"] {
+        assert!(life(s).is_err(), "{s}");
+    }
 }

@@ -5,14 +5,13 @@
 //! the solved graphs, and the worst legs, in the same run for the baseline
 //! (full-order programs on the graph split altitude first: the planner
 //! before issue 12's speed work), the current programs on that same graph
-//! (the facet splitting before 17 Dec) and the current planner (of two
+//! (the altitude-first facet splitting) and the current planner (of two
 //! splitting rules the one with fewer sets), then their costs against the
 //! baseline leg by leg.
 //!
 //! Rounding is seeded (the mission seed), and on a weak relaxation which
-//! paths it samples is luck: the baseline's own costs move by more than
-//! 0.1 % on a quarter to a third of the city legs when only its seed
-//! changes. So the costs of the baseline and the current planner are also
+//! paths it samples is luck: the baseline's own costs move on many city
+//! legs when only its seed changes. So the costs of the baseline and the current planner are also
 //! compared over `SEEDS` rounding seeds (the mission seed and the next
 //! ones; untimed): per leg the median over the seeds, how many legs the
 //! seed alone moves, and for the legs dearer at the mission seed their
@@ -31,7 +30,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use stgcs::{
-    Departure, FacetOrder, Formulation, PlanStatus, Planner, PlannerSettings, Target, WorldGraph,
+    Departure, FacetOrder, GcsSettings, PlanStatus, Planner, PlannerSettings, Target, WorldGraph,
 };
 
 /// At most this many agents' starts per world (the first ones).
@@ -70,7 +69,7 @@ type Graphs = Vec<(f64, FacetOrder, Arc<WorldGraph>)>;
 fn plan_legs(
     sc: &scenario::Scenario,
     graphs: &mut Graphs,
-    formulation: Formulation,
+    gcs: &GcsSettings,
     order: FacetOrder,
     seed: Option<u64>,
     repeats: usize,
@@ -87,7 +86,7 @@ fn plan_legs(
             }
         };
         let mut settings = PlannerSettings::from_scenario(sc, a);
-        settings.formulation = formulation;
+        settings.gcs = gcs.clone();
         if let Some(s) = seed {
             settings.seed = s;
         }
@@ -119,7 +118,7 @@ fn plan_legs(
         }
         for (name, dep, target) in queries {
             // The plans are deterministic and the time is the median: on
-            // this shared machine single timings moved by 10-25 %.
+            // a shared machine single timings move a lot.
             let mut runs = Vec::with_capacity(repeats);
             let mut legs = Vec::with_capacity(repeats);
             for _ in 0..repeats {
@@ -173,15 +172,15 @@ fn main() {
     let modes = [
         (
             "baseline (full-order programs)",
-            Formulation::FullOrder,
+            GcsSettings::baseline(),
             FacetOrder::TimeAltitudeLargest,
         ),
         (
             "previous (current programs, altitude-first splitting)",
-            Formulation::Reduced,
+            GcsSettings::default(),
             FacetOrder::TimeAltitudeLargest,
         ),
-        ("current", Formulation::Reduced, FacetOrder::default()),
+        ("current", GcsSettings::default(), FacetOrder::default()),
     ];
     if let Some(file) = costs_file {
         write_costs(&worlds, &modes, &file);
@@ -191,8 +190,9 @@ fn main() {
         let sc = scenario::Scenario::load(&path).expect("scenario");
         let mut costs: Vec<Vec<(String, f64)>> = Vec::new();
         let mut graphs: Graphs = Vec::new();
-        for (mode, formulation, order) in modes {
-            let legs = plan_legs(&sc, &mut graphs, formulation, order, None, REPEATS);
+        for (mode, gcs, order) in &modes {
+            let (mode, order) = (*mode, *order);
+            let legs = plan_legs(&sc, &mut graphs, gcs, order, None, REPEATS);
             let mut s: Vec<f64> = legs.iter().map(|l| l.ms).collect();
             s.sort_by(f64::total_cmp);
             let mut ns: Vec<usize> = legs.iter().map(|l| l.sets).collect();
@@ -236,14 +236,14 @@ fn main() {
 }
 
 /// The `--costs FILE` mode: every leg once per mode, its cost's bits.
-fn write_costs(worlds: &[String], modes: &[(&str, Formulation, FacetOrder)], file: &str) {
+fn write_costs(worlds: &[String], modes: &[(&str, GcsSettings, FacetOrder)], file: &str) {
     use std::fmt::Write as _;
     let mut out = String::new();
     for path in worlds {
         let sc = scenario::Scenario::load(path).expect("scenario");
         let mut graphs: Graphs = Vec::new();
-        for (mode, formulation, order) in modes {
-            for l in plan_legs(&sc, &mut graphs, *formulation, *order, None, 1) {
+        for (mode, gcs, order) in modes {
+            for l in plan_legs(&sc, &mut graphs, gcs, *order, None, 1) {
                 let _ = writeln!(
                     out,
                     "{} | {mode} | {} | {:016x} | {} | {} sets",
@@ -266,8 +266,8 @@ fn write_costs(worlds: &[String], modes: &[(&str, Formulation, FacetOrder)], fil
 fn over_seeds(
     sc: &scenario::Scenario,
     graphs: &mut Graphs,
-    base: &(&str, Formulation, FacetOrder),
-    cur: &(&str, Formulation, FacetOrder),
+    base: &(&str, GcsSettings, FacetOrder),
+    cur: &(&str, GcsSettings, FacetOrder),
     base0: &[(String, f64)],
     cur0: &[(String, f64)],
 ) {
@@ -275,10 +275,10 @@ fn over_seeds(
         .map(|k| sc.mission.seed.wrapping_add(k))
         .collect();
     let costs =
-        |m: &(&str, Formulation, FacetOrder), first: &[(String, f64)], graphs: &mut Graphs| {
+        |m: &(&str, GcsSettings, FacetOrder), first: &[(String, f64)], graphs: &mut Graphs| {
             let mut per: Vec<Vec<f64>> = first.iter().map(|(_, c)| vec![*c]).collect();
             for &s in &seeds {
-                let legs = plan_legs(sc, graphs, m.1, m.2, Some(s), 1);
+                let legs = plan_legs(sc, graphs, &m.1, m.2, Some(s), 1);
                 for (v, l) in per.iter_mut().zip(legs) {
                     v.push(l.cost);
                 }

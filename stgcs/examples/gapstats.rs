@@ -1,5 +1,5 @@
 //! Per leg: the final problem of the default planner, solved with each
-//! formulation as the planner does (escalation 5x/10x, 20x/50x, gap 2 %):
+//! preset (the baseline's and the default settings, with their escalation):
 //! time, relaxation iterations, cost, bound; and a heavy-rounding reference.
 //! `--example gapstats -- CONFIG [agents]`.
 use std::sync::Arc;
@@ -12,12 +12,17 @@ fn main() {
         let v: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(&a[1]).unwrap()).unwrap();
         let q = import_json(&v).expect("import");
-        for f in [
-            Formulation::FullOrder,
-            Formulation::ReducedRestrictions,
-            Formulation::Reduced,
+        let reduced_restrictions = GcsSettings {
+            formulation: Formulation::ReducedRestrictions,
+            ..GcsSettings::baseline()
+        };
+        for s in [
+            GcsSettings::baseline(),
+            reduced_restrictions,
+            GcsSettings::default(),
         ] {
-            let (r, st) = gcs_solve_formulated(&q, &[(50, 1000), (200, 5000)], 0.02, f);
+            let f = s.formulation;
+            let (r, st) = gcs_solve(&q, &s);
             println!("{f:?}: cost {:.4} lb {:.4} relax {:.0} ms ({} it) round {:.0} ms, rounds {:?}, paths {}, repair {}, path {:?}", r.cost, r.lower_bound, r.relaxation_ms, st.relaxation_iterations, r.rounding_ms, st.round_costs, st.paths, st.repair_solves, r.path);
         }
         return;
@@ -44,12 +49,13 @@ fn main() {
                 q.edges.len()
             );
             let mut costs = [0.0; 2];
-            for (k, f) in [Formulation::FullOrder, Formulation::Reduced]
+            for (k, s) in [GcsSettings::baseline(), GcsSettings::default()]
                 .into_iter()
                 .enumerate()
             {
+                let f = s.formulation;
                 let t0 = Instant::now();
-                let (r, st) = gcs_solve_formulated(&q, &[(50, 1000), (200, 5000)], 0.02, f);
+                let (r, st) = gcs_solve(&q, &s);
                 let ms = t0.elapsed().as_secs_f64() * 1e3;
                 tot[k] += ms;
                 costs[k] = r.cost;
@@ -64,11 +70,12 @@ fn main() {
             }
             if heavy {
                 let mut refc = f64::INFINITY;
-                for f in [Formulation::FullOrder, Formulation::Reduced] {
+                for s in [GcsSettings::baseline(), GcsSettings::default()] {
+                    let f = s.formulation;
                     let mut q = q.clone();
                     q.options.rounding_paths = 200;
                     q.options.rounding_trials = 5000;
-                    let (r, _) = gcs_solve_formulated(&q, &[], 1.0, f);
+                    let (r, _) = gcs_solve(&q, &s.without_escalation());
                     refc = refc.min(r.cost);
                     line += &format!(" | heavy {:?} {:.4}", f, r.cost);
                 }

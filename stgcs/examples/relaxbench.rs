@@ -27,7 +27,7 @@ fn main() {
     let mut out = None;
     for _ in 0..RUNS {
         let t0 = Instant::now();
-        let (r, st) = gcs_solve_formulated(&prob, &[], f64::INFINITY, Formulation::default());
+        let (r, st) = gcs_solve(&prob, &GcsSettings::default().without_escalation());
         times.push((t0.elapsed().as_secs_f64() * 1e3, r.relaxation_ms));
         out = Some((r, st));
     }

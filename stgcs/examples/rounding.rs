@@ -19,7 +19,7 @@ fn main() {
         let mut q = base.clone();
         q.options.rounding_paths = paths;
         q.options.rounding_trials = trials;
-        let r = gcs_solve(&q);
+        let (r, _) = gcs_solve(&q, &GcsSettings::default().without_escalation());
         println!("paths {paths} trials {trials}: {:?} cost {} lb {} relax {:.0} round {:.0} sets {} edges {}", r.status, r.cost, r.lower_bound, r.relaxation_ms, r.rounding_ms, q.sets.len(), q.edges.len());
     }
 }

@@ -23,12 +23,12 @@ fn main() {
         let mut q = prob.clone();
         q.options.rounding_paths = 10;
         q.options.rounding_trials = 100;
-        let (r, st) = gcs_solve_escalating(&q, &[(50, 1000), (200, 5000)], 0.02);
+        let (r, st) = gcs_solve(&q, &GcsSettings::default());
         let path = &r.path;
         let t0 = Instant::now();
         let n = 5;
         for _ in 0..n {
-            solve_restriction(prob, path);
+            solve_restriction(prob, path, &GcsSettings::default());
         }
         let one = t0.elapsed().as_secs_f64() * 1e3 / n as f64;
         println!(

@@ -12,7 +12,7 @@ fn main() {
         q.edges.retain(|&(u, v)| keep(u) && keep(v));
         println!("k {k}: size {:?}", stgcs::relaxation_size(&q).is_some());
     }
-    let r = stgcs::gcs_solve(&p);
+    let (r, _) = stgcs::gcs_solve(&p, &stgcs::GcsSettings::default().without_escalation());
     println!(
         "{:?} cost {} lb {} path {:?} relax {:.1} round {:.1} solve {:.1}",
         r.status, r.cost, r.lower_bound, r.path, r.relaxation_ms, r.rounding_ms, r.solve_ms

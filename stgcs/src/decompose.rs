@@ -29,19 +29,17 @@ pub(crate) const THIN: f64 = 1e-4;
 pub enum FacetOrder {
     /// Both rules below, and the one that leaves fewer sets (ties: time
     /// then largest), as the static cover keeps the best of its six axis
-    /// orders. The default since 17 Dec.
+    /// orders. The default.
     #[default]
     Fewest,
     /// Time facets, then the largest piece (by Chebyshev radius): a piece
     /// beside an obstacle's sweep keeps its full height, so later obstacles
-    /// split fewer sets (paper-exp1: 261 sets against 276, and the start →
-    /// North leg's pruned graph 82 sets / 518 edges against 102 / 556).
+    /// split fewer sets.
     TimeThenLargest,
     /// Time facets, then vertical (z) ones, then the largest: the rule
-    /// before 17 Dec (altitude bands whole, cut across every box an
-    /// obstacle's sweep touches). Street traffic under rooftops is split
-    /// well by it (city-20x60: 256 sets against 259, legs' p95 188 against
-    /// 204 ms).
+    /// before [`FacetOrder::Fewest`] (altitude bands whole, cut across every
+    /// box an obstacle's sweep touches), kept for the benchmark's baseline.
+    /// Street traffic under rooftops is split well by it.
     TimeAltitudeLargest,
 }
 

@@ -30,7 +30,8 @@
 //! widened and the leg re-solved, unless c ≤ 1.001 C (a wider graph adds
 //! only trajectories dearer than C, and min(bound, C) is global anyway).
 //! The first cap is the obstacle-free cost plus the margin of a 5 % detour
-//! flown at full speed (and 0.05 w_t); the margin triples per step (or the
+//! flown at full speed (and 0.05 w_t; [`PlannerSettings`]'s `cap_detour`);
+//! the margin triples per step (`cap_growth`; or the
 //! cap goes to the best cost found when that is nearer) up to the window,
 //! then there is none.
 //!
@@ -42,9 +43,9 @@
 //!   within 1 mm of a boundary).
 //! - Facet splitting takes time facets first, then either the largest
 //!   piece or vertical (z) facets before it: both are built and the one
-//!   with fewer sets is kept ([`FacetOrder`]). Until 17 Dec it was always
-//!   z second, which cut every box an obstacle's sweep touched into layers,
-//!   and the next obstacle cut every layer (paper-exp1).
+//!   with fewer sets is kept ([`FacetOrder`]). Always z second cut every
+//!   box an obstacle's sweep touched into layers, and the next obstacle
+//!   cut every layer.
 //! - Every set keeps its tight bounding box as axis rows (implied, but the
 //!   solver turns them into variable bounds); other redundant rows are
 //!   removed by LP.
@@ -52,8 +53,8 @@
 //!   undirected [`Contact`]s with their normal and each [`Planner`] derives
 //!   its directed edges.
 //! - A cap where rounding finds no path in a feasible relaxation is
-//!   retried with 5x rounding paths and 10x walks (then 20x and 50x), and
-//!   then widened like an infeasible one, up to the uncapped graph: a
+//!   retried with more rounding paths and walks ([`GcsSettings`]'s
+//!   `escalation`), and then widened like an infeasible one, up to the uncapped graph: a
 //!   weak relaxation is feasible under caps below every trajectory's cost.
 //!   Only the uncapped graph's failure is reported as numerical trouble.
 //! - A departure less than order × min_dt before the end of every set it
@@ -74,10 +75,8 @@ pub mod verify;
 pub use decompose::{Contact, FacetOrder};
 pub use gcs::{
     export_json, import_json, import_result, path_lower_bound, relaxation_size, solve as gcs_solve,
-    solve_escalating as gcs_solve_escalating, solve_formulated as gcs_solve_formulated,
-    solve_restriction, solve_restriction_formulated, solve_with_stats as gcs_solve_with_stats,
-    Formulation, GcsOptions, GcsProblem, GcsResult, GcsSet, GcsSource, GcsTarget, ModelSize,
-    SolveStats, FORMAT as GCS_FORMAT,
+    solve_restriction, Formulation, GcsOptions, GcsProblem, GcsResult, GcsSet, GcsSettings,
+    GcsSource, GcsTarget, ModelSize, SolveStats, Tolerances, FORMAT as GCS_FORMAT,
 };
 pub use planner::{CapAttempt, LegSolve, Planner, PlannerSettings};
 
@@ -87,15 +86,20 @@ pub type Point4 = [f64; 4];
 /// A leg's start: where and when the agent departs.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Departure {
+    /// Where (m).
     pub position: [f64; 3],
+    /// When (s).
     pub time: f64,
 }
 
 /// A leg's end: the task point p + v τ, met at τ in `window`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Target {
+    /// p: the task's position at τ = 0 (m).
     pub position: [f64; 3],
+    /// v: the task's velocity (m/s).
     pub velocity: [f64; 3],
+    /// When it may be met (s).
     pub window: [f64; 2],
 }
 
@@ -162,6 +166,7 @@ pub enum BoundSource {
 /// One planned leg.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Plan {
+    /// How the solve ended.
     pub status: PlanStatus,
     /// Cost of `control_points` (spec cost definition); +inf unless solved.
     pub cost: f64,
@@ -178,16 +183,21 @@ pub struct Plan {
     pub set_path: Vec<usize>,
     /// One Bezier curve (order + 1 points) per visited set.
     pub control_points: Vec<Vec<Point4>>,
+    /// Relaxation time of every solve of the leg (ms).
     pub relaxation_ms: f64,
+    /// Rounding and repair time of every solve (ms).
     pub rounding_ms: f64,
+    /// Time of every solve (ms), pruning excluded.
     pub solve_ms: f64,
-    /// Sets and edges of the (pruned) graph actually solved.
+    /// Sets of the (pruned) graph last solved.
     pub num_sets: usize,
+    /// Edges of that graph.
     pub num_edges: usize,
 }
 
 #[derive(Debug, thiserror::Error)]
 pub enum StgcsError {
+    /// A [`PlannerSettings`] or [`GcsSettings`] field out of range.
     #[error("invalid settings: {0}")]
     Settings(String),
     /// The scenario or radius cannot be decomposed (e.g. a non-finite radius).
@@ -214,7 +224,7 @@ impl WorldGraph {
     }
 
     /// [`WorldGraph::build`] with another facet-splitting rule (the
-    /// benchmark's baseline uses the one before 17 Dec).
+    /// benchmark's baseline uses [`FacetOrder::TimeAltitudeLargest`]).
     pub fn build_with(
         scenario: &scenario::Scenario,
         radius: f64,

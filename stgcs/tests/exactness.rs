@@ -15,7 +15,7 @@ use gcs_oracle::Oracle;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use stgcs::{
-    verify, Departure, Formulation, PlanStatus, Planner, PlannerSettings, Target, WorldGraph,
+    verify, Departure, GcsSettings, PlanStatus, Planner, PlannerSettings, Target, WorldGraph,
 };
 
 const W: [f64; 3] = [200.0, 200.0, 60.0];
@@ -326,7 +326,9 @@ fn random_worlds_planner_at_most_the_oracle_f() {
 fn optimum(p: &stgcs::GcsProblem, max_len: usize) -> f64 {
     common::all_paths(p, max_len)
         .iter()
-        .filter_map(|path| stgcs::solve_restriction(p, path).map(|(c, _)| c))
+        .filter_map(|path| {
+            stgcs::solve_restriction(p, path, &GcsSettings::default()).map(|(c, _)| c)
+        })
         .fold(f64::INFINITY, f64::min)
 }
 
@@ -451,8 +453,8 @@ fn reduced_programs_equal_full_order_on_random_worlds() {
         legs += 1;
         let mut cheapest = f64::INFINITY;
         for path in common::all_paths(&q, 6).iter().take(40) {
-            let full = stgcs::solve_restriction_formulated(&q, path, Formulation::FullOrder);
-            let red = stgcs::solve_restriction_formulated(&q, path, Formulation::Reduced);
+            let full = stgcs::solve_restriction(&q, path, &GcsSettings::baseline());
+            let red = stgcs::solve_restriction(&q, path, &GcsSettings::default());
             match (full, red) {
                 (Some((cf, _)), Some((cr, pts))) => {
                     assert!(
@@ -480,12 +482,11 @@ fn reduced_programs_equal_full_order_on_random_worlds() {
                 (Some((cf, _)), None) => panic!("path {path:?}: full {cf}, reduced none"),
             }
         }
-        let bound = |f| {
-            stgcs::gcs_solve_formulated(&q, &[], f64::INFINITY, f)
-                .0
-                .lower_bound
-        };
-        let (bf, br) = (bound(Formulation::FullOrder), bound(Formulation::Reduced));
+        let bound = |s: GcsSettings| stgcs::gcs_solve(&q, &s.without_escalation()).0.lower_bound;
+        let (bf, br) = (
+            bound(GcsSettings::baseline()),
+            bound(GcsSettings::default()),
+        );
         if bf.is_finite() && br.is_finite() {
             assert!(
                 br >= bf - 1e-4 * (1.0 + bf.abs()),
@@ -528,7 +529,10 @@ fn path_bounds_never_above_restrictions_on_random_worlds() {
         };
         for path in common::all_paths(&q, 7).iter().take(60) {
             let bound = stgcs::path_lower_bound(&q, path);
-            match (stgcs::solve_restriction(&q, path), bound) {
+            match (
+                stgcs::solve_restriction(&q, path, &GcsSettings::default()),
+                bound,
+            ) {
                 (Some((c, _)), Some(b)) => {
                     assert!(
                         b <= c * (1.0 + 1e-7) + 1e-9,

@@ -5,7 +5,7 @@
 mod gcs_common;
 
 use gcs_common::*;
-use stgcs::{gcs_solve_with_stats, import_json, solve_restriction, PlanStatus};
+use stgcs::{import_json, PlanStatus};
 
 fn load(name: &str) -> stgcs::GcsProblem {
     let path = format!("{}/tests/data/{name}", env!("CARGO_MANIFEST_DIR"));
@@ -15,7 +15,7 @@ fn load(name: &str) -> stgcs::GcsProblem {
 
 fn check(name: &str) {
     let p = load(name);
-    let (r, st) = gcs_solve_with_stats(&p);
+    let (r, st) = solve_with_stats(&p);
     eprintln!(
         "{name}: {r:?}\n{st:?}",
         r = (
@@ -33,7 +33,7 @@ fn check(name: &str) {
     assert!((r.cost - spec_cost(&p, &r.control_points)).abs() < 1e-9 * (1.0 + r.cost));
     assert!(r.lower_bound <= r.cost + 1e-7 * (1.0 + r.cost));
     // The restriction of the returned path is what was reported.
-    let (c, _) = solve_restriction(&p, &r.path).unwrap();
+    let (c, _) = restriction(&p, &r.path).unwrap();
     assert!((c - r.cost).abs() < 1e-9 * (1.0 + c), "{c} vs {}", r.cost);
 }
 

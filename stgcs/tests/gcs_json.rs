@@ -3,12 +3,12 @@
 mod gcs_common;
 
 use gcs_common::*;
-use stgcs::{export_json, gcs_solve, import_json, import_result, GCS_FORMAT};
+use stgcs::{export_json, import_json, import_result, GCS_FORMAT};
 
 #[test]
 fn export_round_trips_with_spec_field_names() {
     let p = grid_problem(3, 3, 10.0, &[(1, 1)], [5.0, 5.0, 5.0], [25.0, 22.0, 4.0]);
-    let r = gcs_solve(&p);
+    let r = solve(&p);
     let v = export_json(&p, &r);
     assert_eq!(v["format"], GCS_FORMAT);
     assert_eq!(GCS_FORMAT, "stgcs-problem/1");
@@ -55,7 +55,7 @@ fn export_round_trips_with_spec_field_names() {
     let r2 = import_result(&back).unwrap().unwrap();
     assert_eq!(r, r2);
     // Solving the imported problem gives the same bits.
-    let r3 = gcs_solve(&q);
+    let r3 = solve(&q);
     assert_eq!(r3.cost.to_bits(), r.cost.to_bits());
 }
 
@@ -63,7 +63,7 @@ fn export_round_trips_with_spec_field_names() {
 fn infeasible_result_exports_nulls_and_reads_back() {
     let mut p = grid_problem(3, 1, 10.0, &[], [5.0, 5.0, 5.0], [25.0, 5.0, 5.0]);
     p.edges.clear();
-    let r = gcs_solve(&p);
+    let r = solve(&p);
     let v = export_json(&p, &r);
     assert!(v["result"]["cost"].is_null());
     assert_eq!(v["result"]["status"], "infeasible");
@@ -75,7 +75,7 @@ fn infeasible_result_exports_nulls_and_reads_back() {
 #[test]
 fn import_names_the_bad_field() {
     let p = grid_problem(2, 1, 10.0, &[], [5.0, 5.0, 5.0], [15.0, 5.0, 5.0]);
-    let r = gcs_solve(&p);
+    let r = solve(&p);
     let good = export_json(&p, &r);
 
     let mut v = good.clone();

@@ -3,7 +3,7 @@
 mod gcs_common;
 
 use gcs_common::*;
-use stgcs::{gcs_solve, solve_restriction, GcsProblem, GcsSource, PlanStatus};
+use stgcs::{GcsProblem, GcsSource, PlanStatus};
 
 /// Rounding must find the best simple path (checked by enumerating every
 /// one and solving its restriction) and the bound must not exceed it.
@@ -13,7 +13,7 @@ fn check_against_enumeration(p: &GcsProblem) -> (f64, usize) {
     let mut best = f64::INFINITY;
     let mut feasible = 0;
     for path in &paths {
-        if let Some((c, pts)) = solve_restriction(p, path) {
+        if let Some((c, pts)) = restriction(p, path) {
             feasible += 1;
             assert!(
                 max_violation(p, path, &pts) < 1e-6,
@@ -23,7 +23,7 @@ fn check_against_enumeration(p: &GcsProblem) -> (f64, usize) {
             best = best.min(c);
         }
     }
-    let r = gcs_solve(p);
+    let r = solve(p);
     assert_eq!(r.status, PlanStatus::Solved, "{r:?}");
     assert!(max_violation(p, &r.path, &r.control_points) < 1e-6);
     assert!((r.cost - spec_cost(p, &r.control_points)).abs() < 1e-9 * (1.0 + r.cost));
@@ -90,7 +90,7 @@ fn time_limited_cells_force_a_detour() {
     p.sets[cell] = box4_full([10.0, 0.0, 0.0, 40.0], [20.0, 10.0, 10.0, H]);
     p.weights = weights(1.0, 0.0, 0.0);
     let (best, _) = check_against_enumeration(&p);
-    let r = gcs_solve(&p);
+    let r = solve(&p);
     assert!(!r.path.contains(&cell), "{:?}", r.path);
     // The other way round: (5,5)→(10,20)→(25,25) is 2·√250 m at 5 m/s,
     // plus a little for the smoothness of corners; through the late cell
@@ -119,7 +119,7 @@ fn single_set_straight_line_at_max_speed() {
         target: moving_target([50.0, 5.0, 5.0], [0.0; 3], [0.0, 100.0], vec![0]),
         options: Default::default(),
     };
-    let r = gcs_solve(&p);
+    let r = solve(&p);
     assert_eq!(r.status, PlanStatus::Solved);
     assert_eq!(r.path, vec![0]);
     assert!((r.cost - 10.0).abs() < 1e-4, "{}", r.cost);
@@ -134,7 +134,7 @@ fn single_set_straight_line_at_max_speed() {
     // optimal: cost 10 + 0.02 * 50.
     let mut q = p.clone();
     q.weights = weights(1.0, 0.02, 0.01);
-    let r = gcs_solve(&q);
+    let r = solve(&q);
     assert!((r.cost - 11.0).abs() < 1e-4, "{}", r.cost);
 }
 
@@ -160,7 +160,7 @@ fn moving_target_is_met_where_it_is() {
         target: moving_target([30.0, 5.0, 5.0], [2.0, 0.0, 0.0], [0.0, 100.0], vec![0, 1]),
         options: Default::default(),
     };
-    let r = gcs_solve(&p);
+    let r = solve(&p);
     assert_eq!(r.status, PlanStatus::Solved);
     assert_eq!(r.path, vec![0, 1]);
     let xf = *r.control_points.last().unwrap().last().unwrap();
@@ -189,27 +189,27 @@ fn unreachable_window_is_infeasible() {
         target: moving_target([50.0, 5.0, 5.0], [0.0; 3], [0.0, 5.0], vec![0]),
         options: Default::default(),
     };
-    let r = gcs_solve(&p);
+    let r = solve(&p);
     assert_eq!(r.status, PlanStatus::Infeasible, "{r:?}");
     assert!(r.path.is_empty() && r.cost.is_infinite());
-    assert!(solve_restriction(&p, &[0]).is_none());
+    assert!(restriction(&p, &[0]).is_none());
     // Open the window: now feasible.
     let mut q = p.clone();
     q.target = moving_target([50.0, 5.0, 5.0], [0.0; 3], [0.0, 11.0], vec![0]);
-    assert_eq!(gcs_solve(&q).status, PlanStatus::Solved);
+    assert_eq!(solve(&q).status, PlanStatus::Solved);
 }
 
 #[test]
 fn disconnected_graph_is_infeasible_without_a_solve() {
     let mut p = grid_problem(3, 1, 10.0, &[], [5.0, 5.0, 5.0], [25.0, 5.0, 5.0]);
     p.edges.retain(|&(u, v)| !(u.min(v) == 1 && u.max(v) == 2));
-    let r = gcs_solve(&p);
+    let r = solve(&p);
     assert_eq!(r.status, PlanStatus::Infeasible);
     assert_eq!(r.relaxation_ms, 0.0, "no relaxation should be built");
     // One-way edges the wrong way round are also disconnected.
     let mut q = grid_problem(3, 1, 10.0, &[], [5.0, 5.0, 5.0], [25.0, 5.0, 5.0]);
     q.edges.retain(|&(u, v)| u > v);
-    assert_eq!(gcs_solve(&q).status, PlanStatus::Infeasible);
+    assert_eq!(solve(&q).status, PlanStatus::Infeasible);
 }
 
 #[test]
@@ -222,7 +222,7 @@ fn infeasible_in_the_relaxation_too() {
         [0.0, 3.0],
         p.target.sets.clone(),
     );
-    let r = gcs_solve(&p);
+    let r = solve(&p);
     assert_eq!(r.status, PlanStatus::Infeasible, "{r:?}");
 }
 
@@ -236,8 +236,8 @@ fn deterministic_bits() {
         [3.0, 4.0, 5.0],
         [37.0, 26.0, 6.0],
     );
-    let a = gcs_solve(&p);
-    let b = gcs_solve(&p);
+    let a = solve(&p);
+    let b = solve(&p);
     assert_eq!(a.cost.to_bits(), b.cost.to_bits());
     assert_eq!(a.lower_bound.to_bits(), b.lower_bound.to_bits());
     assert_eq!(a.path, b.path);
@@ -247,9 +247,9 @@ fn deterministic_bits() {
 #[test]
 fn restriction_rejects_paths_off_source_or_target() {
     let p = grid_problem(3, 1, 10.0, &[], [5.0, 5.0, 5.0], [25.0, 5.0, 5.0]);
-    assert!(solve_restriction(&p, &[0, 1, 2]).is_some());
-    assert!(solve_restriction(&p, &[1, 2]).is_none());
-    assert!(solve_restriction(&p, &[0, 1]).is_none());
-    assert!(solve_restriction(&p, &[]).is_none());
-    assert!(solve_restriction(&p, &[0, 7]).is_none());
+    assert!(restriction(&p, &[0, 1, 2]).is_some());
+    assert!(restriction(&p, &[1, 2]).is_none());
+    assert!(restriction(&p, &[0, 1]).is_none());
+    assert!(restriction(&p, &[]).is_none());
+    assert!(restriction(&p, &[0, 7]).is_none());
 }

@@ -284,7 +284,9 @@ fn best_by_enumeration(p: &stgcs::GcsProblem, max_len: usize) -> (f64, usize) {
     let all = common::all_paths(p, max_len);
     let best = all
         .iter()
-        .filter_map(|path| stgcs::solve_restriction(p, path).map(|(c, _)| c))
+        .filter_map(|path| {
+            stgcs::solve_restriction(p, path, &stgcs::GcsSettings::default()).map(|(c, _)| c)
+        })
         .fold(f64::INFINITY, f64::min);
     (best, all.len())
 }
@@ -292,30 +294,18 @@ fn best_by_enumeration(p: &stgcs::GcsProblem, max_len: usize) -> (f64, usize) {
 #[test]
 fn pruning_does_not_change_the_optimum() {
     // A pillar and a box crossing the direct line: several routes.
-    let extra = r#"
-[[world.obstacles]]
-name = "pillar"
-kind = "building"
-min = [40.0, 20.0, 0.0]
-max = [50.0, 30.0, 10.0]
-
-[[world.moving_obstacles]]
-name = "crosser"
-min = [60.0, 0.0, 0.0]
-max = [66.0, 6.0, 10.0]
-velocity = [0.0, 6.0, 0.0]
-
-[[tasks]]
-name = "goal"
-position = [90.0, 25.0, 5.0]
-reward = 1.0
-"#;
+    let extra = testkit::ScenarioToml::tables()
+        .building("pillar", [40.0, 20.0, 0.0], [50.0, 30.0, 10.0])
+        .moving_obstacle("crosser", [60.0, 0.0, 0.0], [66.0, 6.0, 10.0])
+        .velocity([0.0, 6.0, 0.0])
+        .task("goal", [90.0, 25.0, 5.0], 1.0)
+        .to_string();
     let sc = world(
         [100.0, 50.0, 10.0],
         20.0,
         [10.0, 25.0, 5.0],
         10.0,
-        extra,
+        &extra,
         PAPER,
     );
     let pruned = planner(&sc);

@@ -6,32 +6,20 @@ mod common;
 use stgcs::verify::verify_trajectory;
 use stgcs::Target;
 
-const EXTRA: &str = r#"
-[[world.obstacles]]
-name = "block"
-kind = "building"
-min = [40.0, 40.0, 0.0]
-max = [60.0, 60.0, 10.0]
-
-[[world.moving_obstacles]]
-name = "mover"
-min = [0.0, 80.0, 0.0]
-max = [10.0, 90.0, 10.0]
-velocity = [5.0, 0.0, 0.0]
-
-[[tasks]]
-name = "t"
-position = [90.0, 10.0, 5.0]
-reward = 1.0
-"#;
-
+/// A block, a box moving along y = 80..90 and a task behind the block.
 fn sc() -> scenario::Scenario {
+    let extra = testkit::ScenarioToml::tables()
+        .building("block", [40.0, 40.0, 0.0], [60.0, 60.0, 10.0])
+        .moving_obstacle("mover", [0.0, 80.0, 0.0], [10.0, 90.0, 10.0])
+        .velocity([5.0, 0.0, 0.0])
+        .task("t", [90.0, 10.0, 5.0], 1.0)
+        .to_string();
     common::world(
         [100.0, 100.0, 20.0],
         30.0,
         [10.0, 10.0, 5.0],
         10.0,
-        EXTRA,
+        &extra,
         common::PAPER,
     )
 }

@@ -1,5 +1,6 @@
 //! `cbba-scenario gen --agents N --tasks M --seed S [--blocks B]
-//! [--moving-obstacles K] [--topology T] [--base-port P] [--name NAME]
+//! [--moving-obstacles K] [--vehicle-size LxWxH] [--vehicle-lifetime L]
+//! [--city-size METRES] [--horizon SECONDS] [--topology T] [--base-port P] [--name NAME]
 //! [--threads N] [--no-check] [--out FILE]`: writes a city scenario
 //! (stdout without `--out`). Notes and timings go to stderr. Exit 0 on
 //! success, 2 on a bad argument or an unwritable output, 1 on an internal
@@ -11,7 +12,10 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use clap::{Parser, Subcommand};
-use scengen::{generate, parse_topology, shell_line, Error, GenConfig};
+use scengen::{
+    generate, parse_topology, parse_vehicle_lifetime, parse_vehicle_size, shell_line, Error,
+    GenConfig, VehicleLifetime,
+};
 
 #[derive(Parser)]
 #[command(name = "cbba-scenario", about = "Scenario tools for cbba-stgcs")]
@@ -43,6 +47,23 @@ struct GenArgs {
     /// Street vehicles as moving obstacles.
     #[arg(long, default_value_t = 4)]
     moving_obstacles: usize,
+    /// Every vehicle's size in metres, LENGTHxWIDTHxHEIGHT (e.g. 15x12x10);
+    /// default 10 x 3 m, 3-5 m tall. Taller than 5 m lifts the agents'
+    /// starts and the vehicle tasks by the difference.
+    #[arg(long, value_parser = parse_vehicle_size)]
+    vehicle_size: Option<[f64; 3]>,
+    /// pass (one pass of its street), full (the whole horizon) or
+    /// SECONDS..SECONDS (drawn); full and drawn lifetimes drive slower.
+    #[arg(long, default_value = "pass", value_parser = parse_vehicle_lifetime)]
+    vehicle_lifetime: VehicleLifetime,
+    /// The world's width in metres (default: 40 m blocks, 20 m streets);
+    /// blocks and streets scale together.
+    #[arg(long)]
+    city_size: Option<f64>,
+    /// mission.horizon in seconds (default: long enough for the fullest
+    /// bundle of half-diagonal legs at the slowest speed).
+    #[arg(long)]
+    horizon: Option<f64>,
     /// full, ring, line, star or range:METRES (starts drawn so the
     /// agents' graph under the range is connected).
     #[arg(long, default_value = "full", value_parser = parse_topology)]
@@ -73,6 +94,10 @@ fn main() -> ExitCode {
         seed: a.seed,
         blocks: a.blocks,
         moving_obstacles: a.moving_obstacles,
+        vehicle_size: a.vehicle_size,
+        vehicle_lifetime: a.vehicle_lifetime,
+        city_size: a.city_size,
+        horizon: a.horizon,
         topology: a.topology,
         base_port: a.base_port,
         name: a.name,

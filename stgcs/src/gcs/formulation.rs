@@ -13,44 +13,59 @@
 //!
 //! **Relaxation** ([`build_edge_relaxation`]): see there.
 
+use scenario::Weights;
+
+use super::net::Net;
 use super::poly::{dot, Poly};
+use super::problem::GcsProblem;
+use super::settings::Formulation;
 use super::socp::{Expr, Model};
 
+/// The constants a program is written with: the problem's, or the
+/// degree-1 form's (see [`program_params`]).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Params {
+    /// Bezier degree of each curve.
     pub order: usize,
+    /// Speed bound (m/s).
     pub max_speed: f64,
+    /// Least time between consecutive control points (s).
     pub min_dt: f64,
-    pub w_time: f64,
-    pub w_dist: f64,
-    pub w_smooth: f64,
+    /// Cost weights, as in the problem.
+    pub weights: Weights,
 }
 
-#[derive(Debug, Clone)]
-pub(crate) struct NetEdge {
-    pub u: usize,
-    pub v: usize,
-    pub junction: Poly,
+/// The relaxation of formulation `f`; `loose`: the degree-1 form without
+/// the exit rows (the second opinion, see `solve::solve`).
+pub(crate) fn relaxation(p: &GcsProblem, net: &Net, f: Formulation, loose: bool) -> Built {
+    match f {
+        Formulation::Reduced => build_edge_relaxation(net, &program_params(p, f), !loose, true),
+        _ => build_edge_relaxation(net, &p.params(), false, false),
+    }
 }
 
-/// A graph ready to formulate (local vertex indices).
-#[derive(Debug, Clone)]
-pub(crate) struct Net {
-    pub sets: Vec<Poly>,
-    /// Global set index of each local vertex.
-    pub ids: Vec<usize>,
-    pub edges: Vec<NetEdge>,
-    /// Local vertices the source enters.
-    pub sources: Vec<usize>,
-    /// Local vertices the target is reached from, with X_v ∩ target.
-    pub targets: Vec<(usize, Poly)>,
-    pub source_point: [f64; 4],
+/// The parameters a restriction is built with (see [`Formulation`]).
+pub(crate) fn program_params(p: &GcsProblem, f: Formulation) -> Params {
+    let p = p.params();
+    match f {
+        Formulation::FullOrder => p,
+        Formulation::Reduced | Formulation::ReducedRestrictions => Params {
+            order: 1,
+            min_dt: p.min_dt * p.order as f64,
+            ..p
+        },
+    }
 }
 
+/// A written program and where its flows are (rounding reads them).
 pub(crate) struct Built {
+    /// The SOCP.
     pub model: Model,
+    /// φ_e of each net edge (the constant 1 in a restriction).
     pub flow_edge: Vec<Expr>,
+    /// Flow out of the source into each source vertex.
     pub flow_source: Vec<Expr>,
+    /// Flow into the target from each target vertex.
     pub flow_target: Vec<Expr>,
     /// Control-point expressions per local vertex (perspective in the
     /// relaxation, actual points in a restriction).
@@ -79,6 +94,19 @@ fn member(m: &mut Model, poly: &Poly, y: &P4, phi: &Expr) {
     for (a, b) in &poly.eq {
         m.eq0(lin(a, y).plus(phi, -*b));
     }
+}
+
+/// The final point of each target edge, in φ·(X_v ∩ target), its flow
+/// counted out of v; in `net.targets` order.
+fn target_points(m: &mut Model, net: &Net, flow_target: &[Expr], phi_out: &mut [Expr]) -> Vec<P4> {
+    let mut points = Vec::with_capacity(net.targets.len());
+    for ((v, poly), f) in net.targets.iter().zip(flow_target) {
+        let w = new_point(m);
+        member(m, poly, &w, f);
+        phi_out[*v].add(f, 1.0);
+        points.push(w);
+    }
+    points
 }
 
 pub(crate) fn build_restriction(net: &Net, p: &Params) -> Built {
@@ -114,11 +142,11 @@ pub(crate) fn build_restriction(net: &Net, p: &Params) -> Built {
             first[e.v][j].add(&w[j], 1.0);
         }
     }
-    for (k, (v, poly)) in net.targets.iter().enumerate() {
-        let f = &flow_target[k];
-        let w = new_point(&mut m);
-        member(&mut m, poly, &w, f);
-        phi_out[*v].add(f, 1.0);
+    for ((v, _), w) in
+        net.targets
+            .iter()
+            .zip(target_points(&mut m, net, &flow_target, &mut phi_out))
+    {
         for j in 0..4 {
             last[*v][j].add(&w[j], 1.0);
         }
@@ -165,7 +193,8 @@ pub(crate) fn curve_cost(p: &Params, c: &[[f64; 4]]) -> f64 {
             std::array::from_fn(|j| sp(&c[i + 2])[j] - 2.0 * sp(&c[i + 1])[j] + sp(&c[i])[j]);
         smooth += dot(&s, &s).sqrt();
     }
-    p.w_time * (c[n - 1][3] - c[0][3]) + p.w_dist * dist + p.w_smooth * smooth
+    let w = &p.weights;
+    w.time * (c[n - 1][3] - c[0][3]) + w.distance * dist + w.smooth * smooth
 }
 
 /// The edge-copy relaxation: one perspective copy of the head's curve per
@@ -176,8 +205,8 @@ pub(crate) fn curve_cost(p: &Params, c: &[[f64; 4]]) -> f64 {
 /// copies meet only at the junctions, Σ_in z_e[d] = Σ_out z_e'[0] per set.
 /// Still a relaxation (a path is the point with its edges' flows 1 and the
 /// path's curves as copies), still homogeneous costs; larger but much
-/// tighter than one aggregated (vertex) curve per set, which measured 1-37 %
-/// rounding gaps on exp1 legs against 0.05-2 % for this form.
+/// tighter than one aggregated (vertex) curve per set, whose rounding gaps
+/// were far wider (docs/planner.md).
 ///
 /// With `exits`, each copy's exit point is kept in φ·X_v as well (used by
 /// the degree-1 form): the elevated curve's control points are then convex
@@ -186,8 +215,8 @@ pub(crate) fn curve_cost(p: &Params, c: &[[f64; 4]]) -> f64 {
 /// `vertex_flows`: each set's flow φ_v = Σ φ_in is one variable, used by
 /// the 2-cycle cuts and φ_v ≤ 1, instead of the sum repeated in each of
 /// those rows. The same program; but every cut row then held all of the
-/// set's in-flows, and the factorisation filled in around them (paper-exp1
-/// North: 23 iterations at 7.1 ms against 25 at 8.7 ms).
+/// set's in-flows, and the factorisation filled in around them (more
+/// iterations, each slower).
 pub(crate) fn build_edge_relaxation(
     net: &Net,
     p: &Params,
@@ -195,11 +224,13 @@ pub(crate) fn build_edge_relaxation(
     vertex_flows: bool,
 ) -> Built {
     // The smoothness term is left out of the relaxation: it is
-    // non-negative, so the optimum stays a lower bound, and it is small (on
-    // the exp1 legs the bound moved < 0.02 % and no rounded path changed)
-    // while its cones cost ~30 % of the solve. Restrictions keep it.
+    // non-negative, so the optimum stays a lower bound, and it is small
+    // while its cones are a large part of the solve. Restrictions keep it.
     let lean = Params {
-        w_smooth: 0.0,
+        weights: Weights {
+            smooth: 0.0,
+            ..p.weights
+        },
         ..*p
     };
     let mut m = Model::default();
@@ -244,11 +275,11 @@ pub(crate) fn build_edge_relaxation(
         }
         copies.push((e.v, f, w));
     }
-    for (k, (v, poly)) in net.targets.iter().enumerate() {
-        let f = &flow_target[k];
-        let w = new_point(&mut m);
-        member(&mut m, poly, &w, f);
-        phi_out[*v].add(f, 1.0);
+    for ((v, _), w) in
+        net.targets
+            .iter()
+            .zip(target_points(&mut m, net, &flow_target, &mut phi_out))
+    {
         for j in 0..4 {
             balance[*v][j].add(&w[j], -1.0);
         }
@@ -272,7 +303,7 @@ pub(crate) fn build_edge_relaxation(
             // The exit point is in φ_v X_v in aggregate already (it sums
             // to the next junctions, each in its own φ_e X_v); per copy only
             // with `exits`: the degree-1 form without these rows let copies
-            // leave their set, and its flows rounded 0.2 % dearer.
+            // leave their set, and its flows rounded dearer.
             if i < d || exits {
                 member(&mut m, &net.sets[v], &y, &phi);
             }
@@ -327,9 +358,9 @@ fn curve_rows(m: &mut Model, p: &Params, pts: &[P4], phi: &Expr) {
             .collect();
         let dt = &diff[3];
         m.nonneg(dt.plus(phi, -p.min_dt));
-        if p.w_dist > 0.0 {
+        if p.weights.distance > 0.0 {
             let r = Expr::var(m.new_var());
-            m.add_cost(&r, p.w_dist);
+            m.add_cost(&r, p.weights.distance);
             m.nonneg(dt.scaled(p.max_speed).plus(&r, -1.0));
             m.soc(vec![r, diff[0].clone(), diff[1].clone(), diff[2].clone()]);
         } else {
@@ -341,10 +372,10 @@ fn curve_rows(m: &mut Model, p: &Params, pts: &[P4], phi: &Expr) {
             ]);
         }
     }
-    if p.w_smooth > 0.0 {
+    if p.weights.smooth > 0.0 {
         for i in 0..d.saturating_sub(1) {
             let q = Expr::var(m.new_var());
-            m.add_cost(&q, p.w_smooth);
+            m.add_cost(&q, p.weights.smooth);
             let mut cone = vec![q];
             for (j, a) in pts[i + 2].iter().take(3).enumerate() {
                 let mut e = a.clone();
@@ -355,6 +386,6 @@ fn curve_rows(m: &mut Model, p: &Params, pts: &[P4], phi: &Expr) {
             m.soc(cone);
         }
     }
-    m.add_cost(&pts[d][3], p.w_time);
-    m.add_cost(&pts[0][3], -p.w_time);
+    m.add_cost(&pts[d][3], p.weights.time);
+    m.add_cost(&pts[0][3], -p.weights.time);
 }

@@ -8,32 +8,129 @@
 //! be at its current vertex and a box around where it entered; a curve
 //! lasts at least `min_dwell` and crossing to the next junction takes at
 //! least the boxes' distance over v_max, so an edge whose junction ends
-//! before then, or a target that closes before then, cannot be next. Without this, walks on spread-out flows wandered back
-//! and forth between time slices and every sampled path was infeasible.
+//! before then, or a target that closes before then, cannot be next.
+//! Without this, walks on spread-out flows wandered back and forth between
+//! time slices and every sampled path was infeasible.
+
+use std::collections::BTreeSet;
 
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
+use scenario::Weights;
 
-/// Adjacency of the relaxed graph: per local vertex the out-edges
-/// (head, flow); `to_target[v]` is the flow into the target from v (None if
-/// v is not a target set); `sources` are (vertex, flow).
+use super::formulation::Built;
+use super::net::Net;
+use super::problem::GcsProblem;
+use super::restriction::{solve_local, Candidate};
+use super::settings::GcsSettings;
+use super::socp::Expr;
+use super::solve::SolveStats;
+
 /// A 4D axis box (lo, hi) containing a junction or target region.
 pub(crate) type Region = ([f64; 4], [f64; 4]);
 
 /// An out-edge: (head, flow, box of the junction).
 pub(crate) type FlowEdge = (usize, f64, Region);
 
+/// The relaxed graph rounding walks: per local vertex its out-edges, the
+/// flow into the target (None if v is not a target set), and the sources
+/// as (vertex, flow).
 pub(crate) struct FlowGraph {
+    /// Out-edges of each local vertex.
     pub out: Vec<Vec<FlowEdge>>,
     /// (flow, box of the target inside the set).
     pub to_target: Vec<Option<(f64, Region)>>,
+    /// Source vertices and their flows.
     pub sources: Vec<(usize, f64)>,
-    /// The source point, and its time.
+    /// The source point.
     pub source: [f64; 4],
+    /// Its time.
     pub t0: f64,
     /// Shortest possible curve: order × min_dt.
     pub min_dwell: f64,
+    /// Speed bound (m/s).
     pub max_speed: f64,
+}
+
+/// `net` with its junction and target boxes, and the relaxation's flows
+/// (all 0 without one).
+pub(crate) fn flow_graph(p: &GcsProblem, net: &Net, flows: Option<(&Built, &[f64])>) -> FlowGraph {
+    let nv = net.sets.len();
+    let flow = |e: Option<&Expr>| flows.zip(e).map_or(0.0, |((_, x), e)| e.eval(x));
+    let built = flows.map(|f| f.0);
+    let mut fg = FlowGraph {
+        out: vec![Vec::new(); nv],
+        to_target: vec![None; nv],
+        source: net.source_point,
+        t0: net.source_point[3],
+        min_dwell: p.order as f64 * p.min_dt,
+        max_speed: p.max_speed,
+        sources: (net.sources.iter().enumerate())
+            .map(|(k, &v)| (v, flow(built.map(|b| &b.flow_source[k]))))
+            .collect(),
+    };
+    for (k, e) in net.edges.iter().enumerate() {
+        let f = flow(built.map(|b| &b.flow_edge[k]));
+        fg.out[e.u].push((e.v, f, e.junction.axis_box()));
+    }
+    for (k, (v, q)) in net.targets.iter().enumerate() {
+        let f = flow(built.map(|b| &b.flow_target[k]));
+        fg.to_target[*v] = Some((f, q.axis_box()));
+    }
+    fg
+}
+
+/// Draws random walks until `paths` holds `want` distinct paths not in
+/// `seen` or `walks` reaches `max_walks`; each new path is marked seen.
+pub(crate) fn sample(
+    fg: &FlowGraph,
+    rng: &mut ChaCha8Rng,
+    seen: &mut BTreeSet<Vec<usize>>,
+    paths: &mut Vec<Vec<usize>>,
+    want: usize,
+    walks: &mut u32,
+    max_walks: u32,
+) {
+    while paths.len() < want && *walks < max_walks {
+        *walks += 1;
+        if let Some(w) = walk(fg, Some(&mut *rng)) {
+            if seen.insert(w.clone()) {
+                paths.push(w);
+            }
+        }
+    }
+}
+
+/// Solves the restrictions of `batch`, cheapest path bound first, so a good
+/// path found early rules out the rest; `best` keeps the cheapest.
+pub(crate) fn solve_batch(
+    p: &GcsProblem,
+    net: &Net,
+    fg: &FlowGraph,
+    s: &GcsSettings,
+    batch: &[Vec<usize>],
+    best: &mut Option<Candidate>,
+    st: &mut SolveStats,
+) {
+    let mut ranked: Vec<(f64, &Vec<usize>)> = batch
+        .iter()
+        .map(|l| {
+            let b = path_bound(fg, l, &p.weights, s.all_pair_bounds);
+            (b.unwrap_or(f64::INFINITY), l)
+        })
+        .collect();
+    ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
+    for (bound, local) in ranked {
+        if best.as_ref().is_some_and(|b| bound >= b.cost) || bound == f64::INFINITY {
+            st.bound_skips += 1;
+            continue;
+        }
+        if let Some(c) = solve_local(p, net, local.clone(), s, &mut st.restriction_iterations) {
+            if best.as_ref().is_none_or(|b| c.cost < b.cost) {
+                *best = Some(c);
+            }
+        }
+    }
 }
 
 /// Spatial distance between two boxes (0 if they meet).
@@ -159,8 +256,7 @@ pub(crate) fn walk(g: &FlowGraph, mut rng: Option<&mut ChaCha8Rng>) -> Option<Ve
 pub(crate) fn path_bound(
     g: &FlowGraph,
     path: &[usize],
-    w_time: f64,
-    w_dist: f64,
+    w: &Weights,
     all_pairs: bool,
 ) -> Option<f64> {
     const TOL: f64 = 1e-7;
@@ -189,7 +285,7 @@ pub(crate) fn path_bound(
         at.push((t, len));
     }
     let (t, len) = *at.last()?;
-    Some(w_time * (t - g.t0) + w_dist * len)
+    Some(w.time * (t - g.t0) + w.distance * len)
 }
 
 /// The sets strictly between `from` and `to` (None: a target set, then

@@ -79,11 +79,17 @@ pub(crate) struct Solution {
 /// Problem size, for reports and benches.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct ModelSize {
+    /// Variables.
     pub variables: usize,
+    /// Equality rows.
     pub zero_rows: usize,
+    /// Inequality rows.
     pub nonneg_rows: usize,
+    /// Second-order cones.
     pub soc_cones: usize,
+    /// Rows of all second-order cones.
     pub soc_rows: usize,
+    /// Non-zeros of the constraint matrix.
     pub nonzeros: usize,
 }
 
@@ -97,10 +103,12 @@ pub(crate) struct Model {
     socs: Vec<Vec<Expr>>,
 }
 
-/// Solver accuracy profile.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Tolerances {
+/// Solver accuracy of one kind of program (see [`super::GcsSettings`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tolerances {
+    /// Clarabel's absolute and relative duality-gap tolerance.
     pub gap: f64,
+    /// Clarabel's feasibility tolerance.
     pub feas: f64,
     /// Iterative refinement of each KKT solve (at most 3 steps to 1e-10).
     /// It buys accuracy per step, not a different termination test: the

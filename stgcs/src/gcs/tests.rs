@@ -2,6 +2,10 @@
 
 use std::collections::BTreeSet;
 
+use super::net::relaxation_net;
+use super::repair::repair;
+use super::restriction::{solve_local, Candidate};
+use super::rounding::flow_graph;
 use super::*;
 
 /// No relaxation bound (repair may kick).
@@ -82,13 +86,13 @@ fn ladder() -> GcsProblem {
     }
 }
 
-/// Repairs `start` (global set indices) with formulation `f`, `budget`
+/// Repairs `start` (global set indices) with settings `f`, `budget`
 /// solves and a relaxation bound of `bound` times the start's cost (−inf:
 /// none): (best cost, best path in global indices, solves, kicks, the
 /// start's cost).
 fn repaired(
     start: &[usize],
-    f: Formulation,
+    f: &GcsSettings,
     budget: usize,
     bound: f64,
     seen: &mut BTreeSet<Vec<usize>>,
@@ -106,9 +110,10 @@ fn repaired(
         })
         .collect();
     let mut it = 0;
-    let (c0, pts) = solve_local(&p, &net, &local, f, &mut it).expect("start is feasible");
-    seen.insert(local.clone());
-    let mut best = (c0, local, pts);
+    let mut best: Candidate =
+        solve_local(&p, &net, local.clone(), f, &mut it).expect("start is feasible");
+    seen.insert(local);
+    let c0 = best.cost;
     let mut st = SolveStats::default();
     let spent = repair(
         &p,
@@ -121,8 +126,8 @@ fn repaired(
         seen,
         &mut st,
     );
-    let path = best.1.iter().map(|&v| net.ids[v]).collect();
-    (best.0, path, spent, st.repair_kicks, c0)
+    let path = best.path.iter().map(|&v| net.ids[v]).collect();
+    (best.cost, path, spent, st.repair_kicks, c0)
 }
 
 /// [`repaired`] as the baselines repair (no swaps, no kick), no bound.
@@ -131,7 +136,11 @@ fn repaired_plainly(
     budget: usize,
     seen: &mut BTreeSet<Vec<usize>>,
 ) -> (f64, Vec<usize>, usize, usize, f64) {
-    repaired(start, Formulation::ReducedRestrictions, budget, NONE, seen)
+    let plain = GcsSettings {
+        formulation: Formulation::ReducedRestrictions,
+        ..GcsSettings::baseline()
+    };
+    repaired(start, &plain, budget, NONE, seen)
 }
 
 #[test]
@@ -147,8 +156,13 @@ fn single_moves_cannot_leave_the_east_east_ladder() {
 #[test]
 fn a_kick_leaves_a_local_optimum_where_two_swaps_are_needed() {
     let mut seen = BTreeSet::new();
-    let (c, path, spent, kicks, c0) =
-        repaired(&[0, 2, 3, 5, 6], Formulation::Reduced, 72, NONE, &mut seen);
+    let (c, path, spent, kicks, c0) = repaired(
+        &[0, 2, 3, 5, 6],
+        &GcsSettings::default(),
+        72,
+        NONE,
+        &mut seen,
+    );
     assert_eq!(
         path,
         vec![0, 1, 3, 4, 6],
@@ -169,7 +183,13 @@ fn a_kick_leaves_a_local_optimum_where_two_swaps_are_needed() {
 #[test]
 fn a_swap_takes_the_other_way_between_the_same_sets() {
     let mut seen = BTreeSet::new();
-    let (c, path, _, _, c0) = repaired(&[0, 2, 3, 4, 6], Formulation::Reduced, 72, NONE, &mut seen);
+    let (c, path, _, _, c0) = repaired(
+        &[0, 2, 3, 4, 6],
+        &GcsSettings::default(),
+        72,
+        NONE,
+        &mut seen,
+    );
     assert_eq!(path, vec![0, 1, 3, 4, 6]);
     assert!(c < 0.6 * c0, "{c} vs {c0}");
     // Without swaps: no insert, drop or shortcut applies.
@@ -183,22 +203,28 @@ fn moves_left_when_the_budget_runs_out_stay_untried() {
     // From a crossed path the candidates are two swaps, B2 -> B1 (the
     // cheaper bound) and D1 -> D2. With one solve only the first is tried
     // and marked; a second repair with the same record still reaches the
-    // other (before 18 Dec every ranked move was marked, so the second
-    // repair tried nothing and stayed).
+    // other (were every ranked move marked, the second repair would try
+    // nothing and stay).
     let p = ladder();
     let net = relaxation_net(&p).expect("a source-target walk");
+    let reduced = GcsSettings::default();
     let global = |s: &BTreeSet<Vec<usize>>| -> BTreeSet<Vec<usize>> {
         s.iter()
             .map(|l| l.iter().map(|&v| net.ids[v]).collect())
             .collect()
     };
     let mut seen = BTreeSet::new();
-    let (_, _, spent, _, _) = repaired(&[0, 2, 3, 4, 6], Formulation::Reduced, 1, NONE, &mut seen);
+    let (_, _, spent, _, _) = repaired(&[0, 2, 3, 4, 6], &reduced, 1, NONE, &mut seen);
     assert_eq!(spent, 1);
     let tried: BTreeSet<Vec<usize>> = [vec![0, 2, 3, 4, 6], vec![0, 1, 3, 4, 6]].into();
     assert_eq!(global(&seen), tried);
-    let (c, path, spent, _, c0) =
-        repaired(&[0, 2, 3, 4, 6], Formulation::Reduced, 72, NONE, &mut seen);
+    let (c, path, spent, _, c0) = repaired(
+        &[0, 2, 3, 4, 6],
+        &GcsSettings::default(),
+        72,
+        NONE,
+        &mut seen,
+    );
     assert!(spent >= 1);
     assert_eq!(path, vec![0, 2, 3, 5, 6], "{c} from {c0}");
     assert!(c < c0);
@@ -206,14 +232,14 @@ fn moves_left_when_the_budget_runs_out_stay_untried() {
 
 #[test]
 fn no_kick_where_the_bound_shows_the_path_near_optimal() {
-    // The same local optimum as above, but a bound within KICK_GAP of its
+    // The same local optimum as above, but a bound within `kick_gap` of its
     // cost: the kick could not pay, so it is not taken.
     let mut seen = BTreeSet::new();
     let (c, path, spent, kicks, c0) = repaired(
         &[0, 2, 3, 5, 6],
-        Formulation::Reduced,
+        &GcsSettings::default(),
         72,
-        1.0 - KICK_GAP / 2.0,
+        1.0 - GcsSettings::default().kick_gap / 2.0,
         &mut seen,
     );
     assert_eq!((path, c, kicks, spent), (vec![0, 2, 3, 5, 6], c0, 0, 0));

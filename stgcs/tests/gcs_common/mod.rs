@@ -2,7 +2,25 @@
 //! (each box in x, y times a z slab and a t slab).
 #![allow(dead_code)]
 
-use stgcs::{GcsOptions, GcsProblem, GcsSet, GcsSource, GcsTarget};
+use stgcs::{
+    GcsOptions, GcsProblem, GcsResult, GcsSet, GcsSettings, GcsSource, GcsTarget, SolveStats,
+};
+
+/// How these tests solve a stand-alone problem: the default settings with
+/// one rounding round.
+pub fn solve_with_stats(p: &GcsProblem) -> (GcsResult, SolveStats) {
+    stgcs::gcs_solve(p, &GcsSettings::default().without_escalation())
+}
+
+/// [`solve_with_stats`] without the stats.
+pub fn solve(p: &GcsProblem) -> GcsResult {
+    solve_with_stats(p).0
+}
+
+/// A path's restriction with the default settings.
+pub fn restriction(p: &GcsProblem, path: &[usize]) -> Option<(f64, Vec<Vec<[f64; 4]>>)> {
+    stgcs::solve_restriction(p, path, &GcsSettings::default())
+}
 
 pub const Z: [f64; 2] = [0.0, 10.0];
 pub const H: f64 = 200.0;

@@ -1,4 +1,4 @@
-//! The planner worker: one OS thread that owns the scorer (the ST-GCS leg
+//! The bundle worker: one OS thread that owns the scorer (the ST-GCS leg
 //! cache) and runs bundle builds, so the agent's event loop never plans.
 //!
 //! The thread first builds the scorer (for ST-GCS bids that builds the
@@ -61,7 +61,7 @@ pub enum Report {
         commit: Option<Commit>,
         secs: f64,
     },
-    /// The answer to [`Planner::commit`].
+    /// The answer to [`BundleWorker::commit`].
     Committed(Commit),
 }
 
@@ -76,26 +76,26 @@ enum Job {
 
 /// Handle of the worker thread. Dropping it ends the thread after its
 /// current job.
-pub struct Planner {
+pub struct BundleWorker {
     jobs: std_mpsc::Sender<Job>,
     /// Cancel flags of builds sent and not yet reported, by generation.
     pending: Vec<(u64, Arc<AtomicBool>)>,
 }
 
-impl Planner {
+impl BundleWorker {
     /// Starts the worker for agent `me`; reports arrive on the receiver
     /// (which closes if the thread dies).
     pub fn spawn(
         scenario: Scenario,
         me: usize,
-    ) -> std::io::Result<(Planner, mpsc::UnboundedReceiver<Report>)> {
+    ) -> std::io::Result<(BundleWorker, mpsc::UnboundedReceiver<Report>)> {
         let (jobs, rx) = std_mpsc::channel::<Job>();
         let (tx, reports) = mpsc::unbounded_channel();
         std::thread::Builder::new()
-            .name(format!("planner-{me}"))
+            .name(format!("worker-{me}"))
             .spawn(move || serve(scenario, me, rx, tx))?;
         Ok((
-            Planner {
+            BundleWorker {
                 jobs,
                 pending: Vec::new(),
             },
@@ -196,12 +196,11 @@ impl Scorer for Cancellable<'_> {
     }
 }
 
-/// Niceness of the planner thread (and the solver threads it starts): on a
+/// Niceness of the worker thread (and the solver threads it starts): on a
 /// loaded host the event loops of every agent get the CPU first, so
-/// heartbeats and messages stay on time while the planners share the rest.
-/// Mild on purpose: at 10 the planners starved next to a parallel compile
-/// (a city's first bids went from 6 s to over 100 s on 2 busy cores).
-pub const PLANNER_NICE: i32 = 5;
+/// heartbeats and messages stay on time while the workers share the rest.
+/// Mild on purpose: at 10 the workers starved next to a parallel compile.
+pub const WORKER_NICE: i32 = 5;
 
 /// Lowers this thread's scheduling priority (Linux: niceness is per thread
 /// and inherited by the threads it starts). Best effort: a failure only
@@ -212,10 +211,10 @@ fn lower_priority() {
         // SAFETY: plain system calls on the calling thread's own id.
         let rc = unsafe {
             let tid = libc::syscall(libc::SYS_gettid) as libc::id_t;
-            libc::setpriority(libc::PRIO_PROCESS, tid, PLANNER_NICE)
+            libc::setpriority(libc::PRIO_PROCESS, tid, WORKER_NICE)
         };
         if rc != 0 {
-            debug!("could not lower the planner thread's priority");
+            debug!("could not lower the worker thread's priority");
         }
     }
 }

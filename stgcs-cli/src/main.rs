@@ -9,8 +9,8 @@ use std::sync::Arc;
 use clap::{Parser, Subcommand};
 use serde_json::json;
 use stgcs::{
-    Departure, GcsOptions, GcsProblem, GcsResult, GcsSource, GcsTarget, PlanStatus, Planner,
-    PlannerSettings, Target, WorldGraph,
+    Departure, GcsProblem, GcsResult, GcsSource, GcsTarget, Planner, PlannerSettings, Target,
+    WorldGraph,
 };
 
 #[derive(Parser)]
@@ -159,9 +159,9 @@ fn main() -> ExitCode {
     ExitCode::SUCCESS
 }
 
+/// The empty graph of a leg that pruning proved infeasible.
 fn empty_problem(planner: &Planner, dep: &Departure, t: &Target) -> (GcsProblem, GcsResult) {
     let st = planner.settings();
-    let v = t.velocity;
     let p = GcsProblem {
         order: st.order,
         max_speed: st.max_speed,
@@ -173,34 +173,8 @@ fn empty_problem(planner: &Planner, dep: &Departure, t: &Target) -> (GcsProblem,
             point: [dep.position[0], dep.position[1], dep.position[2], dep.time],
             sets: vec![],
         },
-        target: GcsTarget {
-            a: vec![[0.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, -1.0]],
-            b: vec![t.window[1], 0.0 - t.window[0]],
-            a_eq: vec![
-                [1.0, 0.0, 0.0, 0.0 - v[0]],
-                [0.0, 1.0, 0.0, 0.0 - v[1]],
-                [0.0, 0.0, 1.0, 0.0 - v[2]],
-            ],
-            b_eq: t.position.to_vec(),
-            sets: vec![],
-        },
-        options: GcsOptions {
-            rounding_paths: st.rounding_paths,
-            rounding_trials: st.rounding_trials,
-            seed: st.seed,
-        },
+        target: GcsTarget::task_line(t, t.window[0], t.window[1], vec![]),
+        options: st.gcs_options(),
     };
-    let r = GcsResult {
-        status: PlanStatus::Infeasible,
-        cost: f64::INFINITY,
-        lower_bound: f64::NEG_INFINITY,
-        path: vec![],
-        control_points: vec![],
-        solve_ms: 0.0,
-        relaxation_ms: 0.0,
-        rounding_ms: 0.0,
-        num_sets: 0,
-        num_edges: 0,
-    };
-    (p, r)
+    (p, GcsResult::unsolved(0, 0))
 }
