@@ -108,12 +108,8 @@ enum Command {
     /// Write one self-contained HTML page that replays the run in 3D with a
     /// timeline, opening without a network (docs/replay.md).
     Replay {
-        /// The run's output folder (holds agent-<id>.json).
-        #[arg(value_name = "DIR")]
-        dir: PathBuf,
-        /// The scenario the agents ran [default: configs/<mission>.toml].
-        #[arg(long, value_name = "FILE")]
-        config: Option<PathBuf>,
+        #[command(flatten)]
+        run: RunDir,
         /// Where to write the page [default: DIR/replay.html].
         #[arg(long, value_name = "FILE")]
         out: Option<PathBuf>,
@@ -121,12 +117,8 @@ enum Command {
     /// Export the run as MCAP with Foxglove schemas, for Foxglove or
     /// Lichtblick (topics in docs/mcap.md).
     Mcap {
-        /// The run's output folder (holds agent-<id>.json).
-        #[arg(value_name = "DIR")]
-        dir: PathBuf,
-        /// The scenario the agents ran [default: configs/<mission>.toml].
-        #[arg(long, value_name = "FILE")]
-        config: Option<PathBuf>,
+        #[command(flatten)]
+        run: RunDir,
         /// Where to write the file [default: DIR/mission.mcap].
         #[arg(long, value_name = "FILE")]
         out: Option<PathBuf>,
@@ -134,6 +126,18 @@ enum Command {
         #[arg(long, value_name = "HZ", default_value_t = viewer::McapSettings::default().rate_hz)]
         rate: f64,
     },
+}
+
+/// A finished run's folder and the scenario it ran: what `replay` and
+/// `mcap` read.
+#[derive(Debug, clap::Args)]
+struct RunDir {
+    /// The run's output folder (holds agent-<id>.json).
+    #[arg(value_name = "DIR")]
+    dir: PathBuf,
+    /// The scenario the agents ran [default: configs/<mission>.toml].
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
 }
 
 fn parse_exit(s: &str) -> Result<(usize, i32), String> {
@@ -293,20 +297,15 @@ fn run(cli: Cli) -> report::Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
-        Command::Replay { dir, config, out } => Ok(viewer_outcome(
+        Command::Replay { run, out } => Ok(viewer_outcome(
             "replay",
-            viewer::replay_dir(&dir, config.as_deref(), out.as_deref()),
+            viewer::replay_dir(&run.dir, run.config.as_deref(), out.as_deref()),
         )),
-        Command::Mcap {
-            dir,
-            config,
-            out,
-            rate,
-        } => {
+        Command::Mcap { run, out, rate } => {
             let settings = viewer::McapSettings { rate_hz: rate };
             Ok(viewer_outcome(
                 "mcap",
-                viewer::mcap_dir(&dir, config.as_deref(), out.as_deref(), &settings),
+                viewer::mcap_dir(&run.dir, run.config.as_deref(), out.as_deref(), &settings),
             ))
         }
     }

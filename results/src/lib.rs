@@ -8,11 +8,13 @@
 mod error;
 mod file;
 mod ports;
+mod trajectory;
 mod types;
 
 pub use error::{Result, ResultsError};
 pub use file::{duplicate_result_path, read_result, result_path, write_result, write_result_at};
 pub use ports::{free_ports, listen_port_range};
+pub use trajectory::{bezier, Trajectory};
 pub use types::{
     AgentResult, AgentStatus, Counters, DeclineReason, DeclinedTask, LegResult, TaskView,
     TransportKind,

@@ -31,7 +31,6 @@ mod error;
 mod foxglove;
 mod model;
 mod page;
-mod track;
 
 pub use error::{Result, ViewerError};
 pub use foxglove::{
