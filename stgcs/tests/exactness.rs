@@ -300,23 +300,23 @@ fn random_worlds_planner_at_most_the_oracle_c() {
 }
 
 /// A leg whose only trajectories wait 17 s: its relaxation is feasible
-/// under caps below their cost, where rounding finds no path (the cap loop
-/// gave up there before 18 Dec).
+/// under caps below their cost, where rounding finds no path (a cap loop
+/// that gives up there fails it).
 #[test]
 fn random_worlds_planner_at_most_the_oracle_d() {
     run(13, 12, 10);
 }
 
 /// Obstacles appearing 0.02-0.08 s after the departure (time pieces shorter
-/// than a curve cut the departure's box before 18 Dec).
+/// than a curve must not cut the departure's box).
 #[test]
 fn random_worlds_planner_at_most_the_oracle_e() {
     run(20, 12, 10);
 }
 
 /// A 26 s wait for a moving target over 114 sets: rounding landed 1.75 %
-/// above the bound and 1.34 % above the oracle, and was not retried while
-/// the escalation gap was 2 % (before 18 Dec).
+/// above the bound and above the oracle when rounding was not retried at
+/// gaps between 1 % and 2 %.
 #[test]
 fn random_worlds_planner_at_most_the_oracle_f() {
     run(45, 12, 10);

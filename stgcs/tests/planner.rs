@@ -484,10 +484,8 @@ fn obstacles_appearing_moments_apart_do_not_cut_the_free_space_in_time() {
 /// Leaving at t = 4.95, the departure's set (beside a box that vanishes
 /// at 5) has no room for a 0.15 s curve. The first curve is flown outside
 /// the graph, straight towards the goal at full speed, and the leg costs
-/// what the straight line does (5 s). Before 18 Dec: "not connected"
-/// (random oracle worlds with eight moving obstacles, 2 of ~1400 legs);
-/// then a 0.15 s hover first (5.15 s; 1.9 % above an independent planner
-/// on a random world with 25 buildings).
+/// what the straight line does (5 s), not "not connected" and not a
+/// 0.15 s hover first (5.15 s).
 #[test]
 fn a_departure_just_before_its_set_ends_flies_its_first_curve_outside_the_graph() {
     let boxes = [still_box("gone", CORNER, 0.0, Some(5.0))];

@@ -161,8 +161,8 @@ fn a_flood_and_oversized_payloads_leave_memory_bounded_and_the_team_done() -> an
     );
     assert_team(&m.scenario, &r, true);
     // Bounded: the flood pushed ~5000 small and ~60 MiB of oversized
-    // payloads at every agent; buffering them would show here. (15 Dec
-    // 2026: 18.1 MiB peak undisturbed, 19.1 MiB under the flood.)
+    // payloads at every agent; buffering them would show here (figures in
+    // docs/benchmarks.md, Security).
     let bound_kib = base.rss.iter().copied().max().unwrap_or(0) + 16 * 1024;
     for i in 0..n {
         let peak = during.rss[i].max(after.rss[i]).max(after.hwm[i]);

@@ -8,8 +8,7 @@ use agent::AgentStatus;
 use std::time::{Duration, Instant};
 
 const CITY: &str = "city-slow-first-bids.toml";
-/// Below the slowest first bundle (1.5-2.1 s here on 17 Dec; it was 2 s
-/// until the planner got faster and the slowest bids came at 1.7 s): an
+/// Below the slowest first bundle (docs/benchmarks.md, first bids): an
 /// agent deaf while it plans would be declared unreachable by the others.
 /// Still 10 heartbeats (100 ms).
 const SPLIT_AFTER: f64 = 1.0;
