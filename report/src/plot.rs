@@ -23,16 +23,6 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use scenario::{ObstacleKind, Scenario};
 use std::path::{Path, PathBuf};
 
-const AGENT_COLOURS: [RGBColor; 8] = [
-    RGBColor(31, 119, 180),
-    RGBColor(44, 160, 44),
-    RGBColor(148, 103, 189),
-    RGBColor(214, 39, 40),
-    RGBColor(23, 190, 207),
-    RGBColor(140, 86, 75),
-    RGBColor(227, 119, 194),
-    RGBColor(127, 127, 127),
-];
 const BUILDING: RGBColor = RGBColor(140, 140, 140);
 const NO_FLY: RGBColor = RGBColor(220, 50, 50);
 const MOVING: RGBColor = RGBColor(255, 140, 0);
@@ -40,7 +30,8 @@ const TASK: RGBColor = RGBColor(0, 0, 0);
 
 /// Colour of agent `id` in every picture.
 pub fn agent_colour(id: usize) -> RGBColor {
-    AGENT_COLOURS[id % AGENT_COLOURS.len()]
+    let [r, g, b] = viewer::AGENT_COLOURS[id % viewer::AGENT_COLOURS.len()];
+    RGBColor(r, g, b)
 }
 
 /// Draws every picture into `dir`; returns the files written.

@@ -17,15 +17,24 @@ use std::path::{Path, PathBuf};
 /// what a pixel shows, and it halves the size of a city's page.
 pub const ROUNDING: f64 = 1e-3;
 
-/// The agents' colours, by id modulo the length: the mission report's SVG
-/// palette (`report::agent_colour`), so a replay and its pictures agree.
-pub const AGENT_COLOURS: [&str; 8] = [
-    "#1f77b4", "#2ca02c", "#9467bd", "#d62728", "#17becf", "#8c564b", "#e377c2", "#7f7f7f",
+/// The agents' colours (RGB), by id modulo the length: the one palette of
+/// the replay and the report's SVGs (`report::agent_colour`), so a replay
+/// and its pictures agree.
+pub const AGENT_COLOURS: [[u8; 3]; 8] = [
+    [31, 119, 180],
+    [44, 160, 44],
+    [148, 103, 189],
+    [214, 39, 40],
+    [23, 190, 207],
+    [140, 86, 75],
+    [227, 119, 194],
+    [127, 127, 127],
 ];
 
 /// The colour of agent `id` in the page, `#rrggbb`.
-pub fn agent_colour(id: usize) -> &'static str {
-    AGENT_COLOURS[id % AGENT_COLOURS.len()]
+pub fn agent_colour(id: usize) -> String {
+    let [r, g, b] = AGENT_COLOURS[id % AGENT_COLOURS.len()];
+    format!("#{r:02x}{g:02x}{b:02x}")
 }
 
 /// Everything the page shows (embedded as JSON; read by `assets/replay.js`).
@@ -95,7 +104,7 @@ pub(crate) fn gather(scenario: &Scenario, dir: &Path, rounding: Option<f64>) -> 
     for spec in &scenario.agents {
         let run = read_run(dir, spec.id, &want, rounding)?;
         agents.push(ReplayAgent {
-            colour: agent_colour(spec.id).to_string(),
+            colour: agent_colour(spec.id),
             killed_at_s: killed_at(dir, spec.id),
             spec: spec.clone(),
             run,
