@@ -138,6 +138,7 @@ mod tests {
             cbba,
             digest,
             bidding: false,
+            plans: 0,
         }
     }
 

@@ -54,18 +54,19 @@ mod wire;
 mod worker;
 
 pub use cbba_results::{
-    read_result, result_path, write_result, AgentResult, AgentStatus, Counters, LegResult,
-    TaskView, TransportKind,
+    read_result, result_path, write_result, AgentResult, AgentStatus, Counters, DeclineReason,
+    LegResult, TaskView, TransportKind,
 };
 pub use config::{AgentConfig, Args, KeysArgs, Security};
 pub use error::{AgentError, Result};
 pub use guard::{max_bid, InputLimits, DEFAULT_CLOCK_SLACK_MS};
 pub use inbox::{Inbox, InboxStats};
 pub use keys::{access_control, insert_tls, write_mission_keys, Identity, KeyFiles};
-pub use node::{Action, Duplicate, Event, Mismatch, Node, NodeConfig, NodeCounters};
+pub use node::{Action, Duplicate, Event, Mismatch, Node, NodeConfig, NodeCounters, ReserveJob};
 pub use runtime::run;
 pub use transport::{publish_limit, zenoh_config, Inbound, Transport};
 pub use wire::{
-    short_mission_name, Gossip, Incarnation, Keys, Reject, StateMessage, MAX_MESSAGE_BYTES,
-    MAX_MISSION_NAME, WIRE_VERSION,
+    short_mission_name, Gossip, Incarnation, Keys, PlanBook, PlanEntry, Reject, StateMessage,
+    MAX_MESSAGE_BYTES, MAX_MISSION_NAME, MAX_PLAN_POINTS, WIRE_VERSION,
 };
+pub use worker::plan_points;

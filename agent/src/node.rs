@@ -58,7 +58,10 @@
 //! Silence decides, not slowness: a planning agent still publishes.
 
 use crate::guard::InputLimits;
-use crate::wire::{short_mission_name, Gossip, Incarnation, Reject, StateMessage, WIRE_VERSION};
+use crate::wire::{
+    short_mission_name, Gossip, Incarnation, PlanBook, PlanEntry, Reject, StateMessage,
+    WIRE_VERSION,
+};
 use cbba::{CbbaAgent, CbbaMessage};
 use cbba_results::AgentStatus;
 use std::collections::BTreeSet;
@@ -107,6 +110,17 @@ pub struct NodeConfig {
     /// away (SIGSTOP, a paused VM): peers had reason to write it off and
     /// take its tasks. Default `split_after / 2`.
     pub stall: Duration,
+    /// Exchange plan books and plan around the higher-priority agents'
+    /// trajectories (`planner.deconflict`, docs/deconfliction.md).
+    pub deconflict: bool,
+    /// The scenario horizon (plan points must lie in [0, horizon]).
+    pub horizon: f64,
+    /// Shortest gap between two plan-book publications (the heartbeat): a
+    /// book is up to ~100 points per agent, so changes are batched.
+    pub plan_gap: Duration,
+    /// The book is re-published at least this often even when unchanged
+    /// (a lost book would stall agreement). Default `quiet / 2`.
+    pub plan_refresh: Duration,
 }
 
 /// Default of [`NodeConfig::max_abandoned_in_a_row`]. Lower values adopt
@@ -139,6 +153,11 @@ impl NodeConfig {
             takeover: split_after / 4,
             mismatch_grace: split_after / 4,
             stall: split_after / 2,
+            deconflict: scenario.planner.deconflict,
+            horizon: scenario.mission.horizon,
+            plan_gap: Duration::from_millis(scenario.comms.heartbeat_ms.max(1)),
+            plan_refresh: Duration::from_millis(scenario.comms.quiet_ms / 2)
+                .max(Duration::from_millis(100)),
         }
     }
 
@@ -183,11 +202,33 @@ pub enum Event {
     /// `cbba/<mission>/alive/<id>`) on the network we joined.
     ForeignAlive { mission: String, id: usize },
     /// The build `gen` ended: the built state, or `None` when the worker
-    /// abandoned it.
+    /// abandoned it, and the built path's committed trajectory as a
+    /// space-time polyline (the own entry of the plan book).
     Built {
         gen: u64,
         agent: Option<Box<CbbaAgent>>,
+        plan: Option<Vec<[f64; 4]>>,
     },
+    /// A plan book from agent `src` (after netem), still encoded.
+    Plans { src: usize, bytes: Vec<u8> },
+}
+
+/// What a build must know about the other agents' plans
+/// (docs/deconfliction.md): the reservations to plan around and whether
+/// the state's bids were made under them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReserveJob {
+    /// Bumped whenever a higher-priority agent's plan changes.
+    pub version: u64,
+    /// The version the state's current bids were made under: when it
+    /// differs, the worker re-plans the current path and, if it no longer
+    /// flies `own_plan`, releases the bundle and bids again (bids = what
+    /// is flown).
+    pub honest_under: u64,
+    /// The trajectory the current bids fly (the own book entry).
+    pub own_plan: Option<Vec<[f64; 4]>>,
+    /// (agent, polyline) of every live higher-priority agent with a plan.
+    pub plans: Vec<(usize, Vec<[f64; 4]>)>,
 }
 
 /// What the driver must do, in order.
@@ -196,8 +237,15 @@ pub enum Action {
     /// Publish this state message on our state key.
     Publish(Box<StateMessage>),
     /// Build the bundle of this state (in a worker) and return it as
-    /// [`Event::Built`] with the same `gen`.
-    Build { gen: u64, agent: Box<CbbaAgent> },
+    /// [`Event::Built`] with the same `gen`; with deconfliction, around
+    /// `reserve`.
+    Build {
+        gen: u64,
+        agent: Box<CbbaAgent>,
+        reserve: Option<Box<ReserveJob>>,
+    },
+    /// Publish this plan book on our plan key.
+    PublishPlans(Box<PlanBook>),
     /// The build `gen` is stale: stop it at the next leg.
     Abandon { gen: u64 },
     /// Stop with this status (after a last publication).
@@ -235,6 +283,8 @@ struct InFlight {
     /// Started after `max_abandoned_in_a_row` abandoned builds: adopted
     /// even when an input changes the state meanwhile (never made stale).
     adopt_anyway: bool,
+    /// The reservation version it plans around.
+    reserve_version: u64,
 }
 
 /// Counters the node keeps (the driver adds transport and netem ones).
@@ -254,6 +304,12 @@ pub struct NodeCounters {
     pub rejected_duplicate: u64,
     /// Of `rejected`: on our own key from another session.
     pub rejected_own_key: u64,
+    /// Plan books merged (valid, from neighbours).
+    pub plans_received: u64,
+    /// Plan books dropped as invalid (also counted in `rejected`).
+    pub plans_rejected: u64,
+    /// Plan books published.
+    pub plans_sent: u64,
     /// Messages from agents that are not neighbours.
     pub ignored: u64,
     /// Builds finished and adopted.
@@ -299,15 +355,16 @@ pub struct Node {
     view: Vec<Gossip>,
     /// When `view[k]` last advanced (`start` until then).
     advanced: Vec<Instant>,
-    /// Counter, digest and bidding flag of each neighbour's latest direct message.
-    latest: Vec<Option<(u64, u64, bool)>>,
+    /// Counter, digest, bidding flag and plan-book digest of each
+    /// neighbour's latest direct message.
+    latest: Vec<Option<(u64, u64, bool, u64)>>,
     liveness: Vec<Liveness>,
     dead: BTreeSet<usize>,
     finished: BTreeSet<usize>,
     unreachable: BTreeSet<usize>,
     restarted: BTreeSet<usize>,
-    /// (digest, bundle) at the last change, and when.
-    fingerprint: (u64, Vec<usize>),
+    /// (digest, bundle, plan-book digest) at the last change, and when.
+    fingerprint: (u64, Vec<usize>, u64),
     last_change: Instant,
     converged: bool,
     done: bool,
@@ -347,6 +404,16 @@ pub struct Node {
     away_since_ms: u64,
     /// Finished holding nothing because it was `away` (see [`Node::released`]).
     released: bool,
+    /// The latest plan known of every agent (ours at `me`).
+    book: Vec<Option<PlanEntry>>,
+    /// The book changed since it was last published.
+    book_dirty: bool,
+    /// When the book was last published.
+    book_sent: Option<Instant>,
+    /// Bumped when a higher-priority agent's plan changes (see [`ReserveJob`]).
+    reserve_version: u64,
+    /// The reservation version the adopted state's bids were made under.
+    honest_under: u64,
 }
 
 impl Node {
@@ -362,7 +429,15 @@ impl Node {
             finished: BTreeSet::new(),
             unreachable: BTreeSet::new(),
             restarted: BTreeSet::new(),
-            fingerprint: (cbba.digest(), cbba.bundle().to_vec()),
+            fingerprint: (
+                cbba.digest(),
+                cbba.bundle().to_vec(),
+                if cfg.deconflict {
+                    PlanBook::digest_of(std::iter::empty())
+                } else {
+                    0
+                },
+            ),
             last_change: start,
             converged: false,
             done: false,
@@ -385,6 +460,11 @@ impl Node {
             away: false,
             away_since_ms: 0,
             released: false,
+            book: vec![None; n],
+            book_dirty: false,
+            book_sent: None,
+            reserve_version: 0,
+            honest_under: 0,
             cbba,
             start,
             unix_start_ms,
@@ -444,7 +524,8 @@ impl Node {
                 );
                 false
             }
-            Event::Built { gen, agent } => self.on_built(gen, agent, now, &mut out),
+            Event::Built { gen, agent, plan } => self.on_built(gen, agent, plan, now, &mut out),
+            Event::Plans { src, bytes } => self.on_plans(src, &bytes, now, &mut out),
         };
         self.after(now, publish, &mut out);
         out
@@ -599,6 +680,8 @@ impl Node {
         let Some(msg) = self.decode_checked(src, bytes, now) else {
             return false;
         };
+        // Another process than the one followed (checked before following it).
+        let other_incarnation = self.incarnations[src].is_some_and(|(k, _)| k != msg.incarnation);
         if !self.follow_incarnation(src, &msg, now) {
             return false;
         }
@@ -612,12 +695,16 @@ impl Node {
             self.away = false;
         }
         if let Liveness::Vanished(at_ms) = self.liveness[src] {
-            // Counters follow the sender's unix milliseconds, so a counter
-            // above the vanishing time was sent after it: a new incarnation
-            // (whose token came before the old one's deletion) or the same
-            // process after a lease expiry or link flap, alive either way;
-            // anything else is a late message from before: no revival.
-            if msg.cbba.counter > at_ms {
+            // Counters follow the sender's clock, which may lead ours by up
+            // to the slack (skew, bursts): only a counter above the vanishing
+            // time + slack proves a message sent after it (the same process
+            // after a lease expiry or link flap). Another incarnation counted
+            // above the vanishing time is a restart whose token came before
+            // the old one's deletion. Anything else may be the dead one's
+            // last message, handled after its token went: no revival.
+            let slack = self.cfg.limits.clock_slack_ms;
+            let sent_after = msg.cbba.counter > at_ms.saturating_add(slack);
+            if sent_after || (other_incarnation && msg.cbba.counter > at_ms) {
                 info!(agent = src, "a message sent after its token went: alive");
                 self.liveness[src] = Liveness::Present;
                 self.restarted.insert(src);
@@ -635,8 +722,8 @@ impl Node {
                 self.advanced[k] = now;
             }
         }
-        if self.latest[src].is_none_or(|(c, _, _)| msg.cbba.counter > c) {
-            self.latest[src] = Some((msg.cbba.counter, msg.digest, msg.bidding));
+        if self.latest[src].is_none_or(|(c, _, _, _)| msg.cbba.counter > c) {
+            self.latest[src] = Some((msg.cbba.counter, msg.digest, msg.bidding, msg.plans));
         }
         // CBBA itself ignores the messages of agents it holds dead.
         self.apply(Input::Message(msg.cbba), out);
@@ -851,6 +938,7 @@ impl Node {
         &mut self,
         gen: u64,
         agent: Option<Box<CbbaAgent>>,
+        plan: Option<Vec<[f64; 4]>>,
         now: Instant,
         out: &mut Vec<Action>,
     ) -> bool {
@@ -872,6 +960,14 @@ impl Node {
                 built.set_counter_floor(self.cbba.counter());
                 self.cbba = *built;
                 self.counters.builds += 1;
+                self.honest_under = b.reserve_version;
+                if self.honest_under != self.reserve_version {
+                    // Adopted anyway while a plan changed: bid again around it.
+                    self.rebuild_wanted = true;
+                }
+                if let Some(points) = plan {
+                    self.set_own_plan(points, now);
+                }
                 if self.first_bundle_at.is_none() {
                     self.first_bundle_at = Some(now);
                     info!(
@@ -892,6 +988,184 @@ impl Node {
         }
         self.pump(now, out);
         false
+    }
+
+    // ---- plans --------------------------------------------------------
+
+    /// Our plan changed: a new own entry, newer than the last.
+    fn set_own_plan(&mut self, points: Vec<[f64; 4]>, now: Instant) {
+        if !self.cfg.deconflict {
+            return;
+        }
+        let me = self.cfg.me;
+        if self.book[me].as_ref().is_some_and(|e| e.points == points) {
+            return;
+        }
+        let prev = self.book[me].as_ref().map_or(0, |e| e.version);
+        self.book[me] = Some(PlanEntry {
+            agent: me,
+            version: (prev + 1).max(self.unix_ms(now)),
+            points,
+        });
+        self.book_dirty = true;
+    }
+
+    /// Merges a peer's plan book: newer entries replace older ones; one of
+    /// a higher-priority agent (lower id) changes our reservations, so the
+    /// build in flight is stale and we bid again around it.
+    fn on_plans(&mut self, src: usize, bytes: &[u8], now: Instant, out: &mut Vec<Action>) -> bool {
+        if !self.cfg.deconflict {
+            return false;
+        }
+        let c = &self.cfg;
+        let limit = self.unix_ms(now).saturating_add(c.limits.clock_slack_ms);
+        let book = match PlanBook::decode(bytes, src, c.mission_hash, c.n, c.horizon) {
+            Ok(b) => match b.entries.iter().find(|e| e.version > limit) {
+                Some(e) => Err(Reject::AheadOfClock {
+                    field: "plan version",
+                    agent: e.agent,
+                    counter: e.version,
+                    limit,
+                }),
+                None => Ok(b),
+            },
+            Err(e) => Err(e),
+        };
+        let book = match book {
+            Ok(b) => b,
+            Err(e) => {
+                debug!(agent = src, "plan book rejected: {e}");
+                self.counters.plans_rejected += 1;
+                self.counters.rejected += 1;
+                return false;
+            }
+        };
+        self.counters.plans_received += 1;
+        let mut reserve = false;
+        for e in book.entries {
+            let k = e.agent;
+            if k == self.cfg.me || self.dead.contains(&k) {
+                continue;
+            }
+            if self.book[k]
+                .as_ref()
+                .is_none_or(|old| e.version > old.version)
+            {
+                let moved = self.book[k]
+                    .as_ref()
+                    .is_none_or(|old| old.points != e.points);
+                self.book[k] = Some(e);
+                self.book_dirty = true;
+                reserve |= moved && k < self.cfg.me;
+            }
+        }
+        if reserve {
+            self.reservations_changed(out);
+        }
+        false
+    }
+
+    /// A higher-priority plan appeared, changed or went: the next build
+    /// plans around the new reservations. The build in flight is not
+    /// abandoned: its state is adopted as usual and, made under the older
+    /// reservations, checked again by the next build (builds with
+    /// reservations are slow, and during an auction the plans above change
+    /// often; abandoning each time starved the lowest priorities).
+    fn reservations_changed(&mut self, _out: &mut Vec<Action>) {
+        self.reserve_version += 1;
+        self.rebuild_wanted = true;
+    }
+
+    /// Dead agents' plans go with them (their reservations too).
+    fn prune_book(&mut self, out: &mut Vec<Action>) {
+        let gone: Vec<usize> = self
+            .dead
+            .iter()
+            .copied()
+            .filter(|&k| self.book[k].is_some())
+            .collect();
+        for &k in &gone {
+            self.book[k] = None;
+            self.book_dirty = true;
+        }
+        if gone.iter().any(|&k| k < self.cfg.me) {
+            self.reservations_changed(out);
+        }
+    }
+
+    /// The digest of our plan book (0 without deconfliction).
+    fn plans_digest(&self) -> u64 {
+        if !self.cfg.deconflict {
+            return 0;
+        }
+        PlanBook::digest_of(self.book.iter().flatten())
+    }
+
+    /// What the next build plans around.
+    fn reserve_job(&self) -> Option<Box<ReserveJob>> {
+        if !self.cfg.deconflict {
+            return None;
+        }
+        Some(Box::new(ReserveJob {
+            version: self.reserve_version,
+            honest_under: self.honest_under,
+            own_plan: self.book[self.cfg.me].as_ref().map(|e| e.points.clone()),
+            plans: self.book[..self.cfg.me]
+                .iter()
+                .flatten()
+                .map(|e| (e.agent, e.points.clone()))
+                .collect(),
+        }))
+    }
+
+    /// Publishes the book when it changed (at most once per `plan_gap`)
+    /// or when `plan_refresh` passed since the last time.
+    fn maybe_publish_plans(&mut self, now: Instant, out: &mut Vec<Action>) {
+        if !self.cfg.deconflict || self.book.iter().all(Option::is_none) {
+            return;
+        }
+        let since = self.book_sent.map(|t| now - t);
+        let due = match since {
+            None => true,
+            Some(d) => (self.book_dirty && d >= self.cfg.plan_gap) || d >= self.cfg.plan_refresh,
+        };
+        if !due {
+            return;
+        }
+        self.book_dirty = false;
+        self.book_sent = Some(now);
+        self.counters.plans_sent += 1;
+        out.push(Action::PublishPlans(Box::new(PlanBook {
+            version: WIRE_VERSION,
+            mission_hash: self.cfg.mission_hash,
+            sender: self.cfg.me,
+            entries: self.book.iter().flatten().cloned().collect(),
+        })));
+    }
+
+    /// The book to publish when finishing, with our entry set to the
+    /// trajectory reported (observers read it; also without deconfliction).
+    pub fn final_plans(&mut self, points: Vec<[f64; 4]>, now: Instant) -> PlanBook {
+        let me = self.cfg.me;
+        if self.book[me].as_ref().is_none_or(|e| e.points != points) {
+            let prev = self.book[me].as_ref().map_or(0, |e| e.version);
+            self.book[me] = Some(PlanEntry {
+                agent: me,
+                version: (prev + 1).max(self.unix_ms(now)),
+                points,
+            });
+        }
+        PlanBook {
+            version: WIRE_VERSION,
+            mission_hash: self.cfg.mission_hash,
+            sender: me,
+            entries: self.book.iter().flatten().cloned().collect(),
+        }
+    }
+
+    /// The plan book (ours at `me`), for the result file and tests.
+    pub fn plan_book(&self) -> &[Option<PlanEntry>] {
+        &self.book
     }
 
     // ---- state --------------------------------------------------------
@@ -924,10 +1198,12 @@ impl Node {
                 since: Vec::new(),
                 stale: false,
                 adopt_anyway: self.abandoned_in_a_row >= self.cfg.max_abandoned_in_a_row,
+                reserve_version: self.reserve_version,
             });
             out.push(Action::Build {
                 gen: self.next_gen,
                 agent: Box::new(self.cbba.clone()),
+                reserve: self.reserve_job(),
             });
         }
     }
@@ -935,6 +1211,7 @@ impl Node {
     /// After any event: start a due build, note changes, update
     /// convergence and done, publish what peers must hear, finish.
     fn after(&mut self, now: Instant, mut publish: bool, out: &mut Vec<Action>) {
+        self.prune_book(out);
         self.pump(now, out);
         publish |= self.change_check(now);
         self.update_convergence(now);
@@ -944,6 +1221,7 @@ impl Node {
         if publish {
             out.push(self.publish());
         }
+        self.maybe_publish_plans(now, out);
         if self.done {
             let at = *self.done_at.get_or_insert(now);
             let all_done = self
@@ -980,7 +1258,11 @@ impl Node {
 
     /// Notes a change of (y, z, bundle): restarts the quiet period.
     fn change_check(&mut self, now: Instant) -> bool {
-        let fp = (self.cbba.digest(), self.cbba.bundle().to_vec());
+        let fp = (
+            self.cbba.digest(),
+            self.cbba.bundle().to_vec(),
+            self.plans_digest(),
+        );
         if fp == self.fingerprint {
             return false;
         }
@@ -1005,6 +1287,7 @@ impl Node {
 
     fn update_convergence(&mut self, now: Instant) {
         let digest = self.cbba.digest();
+        let plans = self.plans_digest();
         let quiet = now - self.last_change >= self.cfg.quiet;
         let neighbours_agree = (0..self.cfg.n)
             .filter(|&k| self.cfg.neighbours[k])
@@ -1013,17 +1296,21 @@ impl Node {
                     && !self.unreachable.contains(k)
                     && !self.finished.contains(k)
             })
-            .all(|k| self.latest[k].is_some_and(|(_, d, bidding)| d == digest && !bidding));
+            .all(|k| {
+                self.latest[k]
+                    .is_some_and(|(_, d, bidding, p)| d == digest && !bidding && p == plans)
+            });
         let converged = !self.bidding() && quiet && neighbours_agree;
         if converged != self.converged {
             debug!(converged, digest = format!("{digest:016x}"), "convergence");
             self.converged = converged;
         }
         let done = converged
-            && self
-                .required()
-                .iter()
-                .all(|&k| self.view[k].converged && self.view[k].digest == digest);
+            && self.required().iter().all(|&k| {
+                self.view[k].converged
+                    && self.view[k].digest == digest
+                    && self.view[k].plans == plans
+            });
         if done && !self.done {
             info!(
                 digest = format!("{digest:016x}"),
@@ -1065,11 +1352,13 @@ impl Node {
         let cbba = self.cbba.message();
         let digest = cbba.digest();
         let bidding = self.bidding();
+        let plans = self.plans_digest();
         self.view[self.cfg.me] = Gossip {
             counter: cbba.counter,
             digest,
             converged: self.converged,
             done: self.done,
+            plans,
         };
         self.told = (self.converged, self.done, bidding);
         Action::Publish(Box::new(StateMessage {
@@ -1081,6 +1370,7 @@ impl Node {
             digest,
             gossip: self.view.clone(),
             bidding,
+            plans,
         }))
     }
 

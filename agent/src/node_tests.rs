@@ -42,6 +42,10 @@ struct Peer {
     build: Option<(u64, Box<CbbaAgent>, bool)>,
     /// Its publications, oldest first.
     sent: Vec<StateMessage>,
+    /// Its plan books, oldest first.
+    books: Vec<PlanBook>,
+    /// The reservations its builds were asked to plan around.
+    reserves: Vec<ReserveJob>,
     finish: Option<AgentStatus>,
     abandons: Vec<u64>,
 }
@@ -67,6 +71,8 @@ impl Peer {
             scorer: AnyScorer::from_scenario(s, id, None).expect("scorer"),
             build: None,
             sent: Vec::new(),
+            books: Vec::new(),
+            reserves: Vec::new(),
             finish: None,
             abandons: Vec::new(),
         }
@@ -97,10 +103,16 @@ impl Peer {
         for a in actions {
             match a {
                 Action::Publish(m) => self.sent.push(*m),
-                Action::Build { gen, agent } => {
+                Action::Build {
+                    gen,
+                    agent,
+                    reserve,
+                } => {
                     assert!(self.build.is_none(), "two builds in flight");
                     self.build = Some((gen, agent, false));
+                    self.reserves.extend(reserve.map(|r| *r));
                 }
+                Action::PublishPlans(b) => self.books.push(*b),
                 Action::Abandon { gen } => {
                     self.abandons.push(gen);
                     if let Some(b) = self.build.as_mut().filter(|b| b.0 == gen) {
@@ -120,6 +132,11 @@ impl Peer {
     /// Runs the requested build to its end (as the worker would) and hands
     /// it back; an abandoned one comes back empty.
     fn finish_build(&mut self, now: Instant) {
+        self.finish_build_with(now, None);
+    }
+
+    /// As [`Peer::finish_build`], reporting `plan` as the built path's trajectory.
+    fn finish_build_with(&mut self, now: Instant, plan: Option<Vec<[f64; 4]>>) {
         let (gen, mut agent, abandoned) = self.build.take().expect("a build was asked for");
         let agent = if abandoned {
             None
@@ -127,7 +144,7 @@ impl Peer {
             agent.build_bundle(&mut self.scorer);
             Some(agent)
         };
-        let a = self.node.step(Event::Built { gen, agent }, now);
+        let a = self.node.step(Event::Built { gen, agent, plan }, now);
         self.take(a);
     }
 
@@ -152,6 +169,17 @@ impl Peer {
         let a = self.node.step(
             Event::OwnKey {
                 bytes: msg.encode(),
+            },
+            now,
+        );
+        self.take(a);
+    }
+
+    fn hear_plans(&mut self, book: &PlanBook, now: Instant) {
+        let a = self.node.step(
+            Event::Plans {
+                src: book.sender,
+                bytes: book.encode(),
             },
             now,
         );
@@ -541,6 +569,49 @@ fn messages_above_the_vanishing_time_revive_a_peer_late_messages_do_not() {
     assert_eq!(peers[0].node.restarted(), vec![2]);
 }
 
+/// Issue 28: agent 2's clock runs `skew_ms` ahead of agent 0's (within the
+/// slack); it publishes and is killed at once; agent 0 handles the token's
+/// deletion first and that last message after it.
+fn crash_with_a_message_in_flight(skew_ms: u64) -> (Vec<Peer>, Instant, StateMessage) {
+    let t0 = Instant::now();
+    let (s, mut peers) = three(t0);
+    peers[2] = Peer::incarnation(&s, 2, t0, UNIX0 + skew_ms);
+    peers[2].start(t0);
+    let mut now = t0 + ms(100);
+    exchange(&mut peers, now);
+    now += ms(100);
+    exchange(&mut peers, now);
+    peers[2].tick(now);
+    let last = peers[2].last().clone();
+    peers[0].alive(2, false, now + ms(1));
+    assert_eq!(peers[0].node.dead(), vec![2]);
+    (peers, now, last)
+}
+
+#[test]
+fn a_crashed_peers_last_message_handled_after_its_token_went_does_not_revive_it() {
+    for skew_ms in [2, 300, DEFAULT_CLOCK_SLACK_MS - 10] {
+        let (mut peers, now, last) = crash_with_a_message_in_flight(skew_ms);
+        assert!(
+            last.cbba.counter > UNIX0 + 201,
+            "the sender's counter is above our clock when the token went"
+        );
+        peers[0].hear(&last, now + ms(2));
+        assert_eq!(
+            peers[0].node.counters().rejected,
+            0,
+            "skew {skew_ms} ms: accepted, within the slack"
+        );
+        assert_eq!(
+            peers[0].node.dead(),
+            vec![2],
+            "skew {skew_ms} ms: a message from before the crash revived the dead peer"
+        );
+        assert!(peers[0].node.restarted().is_empty(), "skew {skew_ms} ms");
+        assert_eq!(peers[0].node.cbba().z()[2], None, "its task stays released");
+    }
+}
+
 #[test]
 fn silence_for_split_after_is_unreachable_and_ends_split() {
     let t0 = Instant::now();
@@ -628,7 +699,7 @@ fn bad_foreign_and_non_neighbour_messages_are_counted_and_dropped() {
         },
         t0,
     );
-    assert!(a.is_empty(), "garbage causes nothing");
+    assert!(a.is_empty(), "garbage causes nothing: {a:?}");
     let mut foreign = peers[1].last().clone();
     foreign.mission_hash ^= 1;
     peers[0].hear(&foreign, t0);
@@ -800,14 +871,27 @@ fn a_peer_dead_on_token_loss_is_revived_by_its_fresh_messages() {
     peers[0].alive(2, false, now);
     peers[1].alive(2, false, now);
     assert_eq!(peers[0].node.dead(), vec![2]);
-    now += ms(200);
-    // Agent 2 never stopped: its next heartbeat is counted after the loss.
-    peers[2].tick(now);
-    let fresh = peers[2].last().clone();
-    peers[0].hear(&fresh, now);
-    peers[1].hear(&fresh, now);
-    assert!(peers[0].node.dead().is_empty(), "revived");
-    assert!(peers[1].node.dead().is_empty(), "revived");
+    // Agent 2 never stopped: its heartbeats go on. One counted within the
+    // slack of the loss may have been sent before it (issue 28); the
+    // first beyond proves it alive.
+    let lost = now;
+    let slack = ms(DEFAULT_CLOCK_SLACK_MS);
+    loop {
+        now += ms(100);
+        assert!(now - lost < slack + ms(500), "never revived");
+        peers[2].tick(now);
+        let fresh = peers[2].last().clone();
+        peers[0].hear(&fresh, now);
+        peers[1].hear(&fresh, now);
+        if now - lost < slack {
+            assert_eq!(peers[0].node.dead(), vec![2], "{:?} after", now - lost);
+        } else if now - lost > slack {
+            assert!(peers[0].node.dead().is_empty(), "revived");
+            assert!(peers[1].node.dead().is_empty(), "revived");
+            assert_eq!(peers[0].node.restarted(), vec![2]);
+            break;
+        }
+    }
     run_to_end(&mut peers, now, Duration::from_secs(10));
     let mut held = std::collections::BTreeMap::new();
     for (i, p) in peers.iter().enumerate() {
@@ -1042,4 +1126,218 @@ fn back_from_a_stall_a_peer_heard_again_means_it_keeps_what_consensus_gives() {
             assert!(held.insert(j, i).is_none(), "task {j} in two paths");
         }
     }
+}
+
+// ---- plan books (deconfliction) ---------------------------------------
+
+/// A hover of agent `id` at height `z` for the whole horizon.
+fn hover(s: &Scenario, id: usize, z: f64) -> Vec<[f64; 4]> {
+    let p = s.agents[id].start;
+    vec![[p[0], p[1], z, 0.0], [p[0], p[1], z, s.mission.horizon]]
+}
+
+/// Every peer's latest state and book to every other peer, builds finished
+/// with each peer's `plans` entry as its trajectory, then a tick each.
+fn exchange_with_plans(peers: &mut [Peer], plans: &[Vec<[f64; 4]>], now: Instant) {
+    let books: Vec<Option<PlanBook>> = peers.iter().map(|p| p.books.last().cloned()).collect();
+    for (i, p) in peers.iter_mut().enumerate() {
+        for (k, b) in books.iter().enumerate() {
+            if let (true, Some(b)) = (i != k, b) {
+                p.hear_plans(b, now);
+            }
+        }
+    }
+    let msgs: Vec<Option<StateMessage>> = peers.iter().map(|p| p.sent.last().cloned()).collect();
+    for (i, p) in peers.iter_mut().enumerate() {
+        for (k, m) in msgs.iter().enumerate() {
+            if let (true, Some(m)) = (i != k, m) {
+                p.hear(m, now);
+            }
+        }
+    }
+    for (i, p) in peers.iter_mut().enumerate() {
+        if p.build.is_some() {
+            p.finish_build_with(now, Some(plans[i].clone()));
+        }
+        p.tick(now);
+    }
+}
+
+#[test]
+fn a_higher_priority_plan_is_reserved_and_a_lower_one_is_not() {
+    let t0 = Instant::now();
+    let (s, mut peers) = three(t0);
+    let now = t0 + ms(100);
+    for (i, p) in peers.iter_mut().enumerate() {
+        p.finish_build_with(now, Some(hover(&s, i, 5.0)));
+        p.tick(now);
+    }
+    let book0 = peers[0]
+        .books
+        .last()
+        .cloned()
+        .expect("agent 0 published its book");
+    assert_eq!(book0.entries.len(), 1);
+    assert_eq!(book0.entries[0].points, hover(&s, 0, 5.0));
+    let book2 = peers[2]
+        .books
+        .last()
+        .cloned()
+        .expect("agent 2 published its book");
+    // Agent 1 hears agent 2 (lower priority): no new reservation, no rebuild.
+    let before = peers[1].reserves.len();
+    peers[1].hear_plans(&book2, now);
+    assert_eq!(
+        peers[1].reserves.len(),
+        before,
+        "a lower-priority plan is not planned around"
+    );
+    // Agent 1 hears agent 0: its next build plans around agent 0's hover.
+    peers[1].hear_plans(&book0, now);
+    let r = peers[1]
+        .reserves
+        .last()
+        .expect("a build around the new reservation");
+    assert_eq!(r.plans, vec![(0, hover(&s, 0, 5.0))]);
+    assert_ne!(
+        r.version, r.honest_under,
+        "its bids are to be checked against it"
+    );
+    // And it relays both: its book holds agents 0, 1 and 2.
+    peers[1].finish_build_with(now + ms(10), Some(hover(&s, 1, 5.0)));
+    peers[1].tick(now + ms(200));
+    let relayed = peers[1].books.last().expect("agent 1 published");
+    let agents: Vec<usize> = relayed.entries.iter().map(|e| e.agent).collect();
+    assert_eq!(agents, vec![0, 1, 2]);
+    // Agent 2 (not hearing agent 0 directly) learns agent 0's plan from it.
+    let relayed = relayed.clone();
+    peers[2].hear_plans(&relayed, now + ms(200));
+    let r = peers[2]
+        .reserves
+        .last()
+        .expect("agent 2 plans around agents 0 and 1");
+    assert_eq!(
+        r.plans.iter().map(|(k, _)| *k).collect::<Vec<_>>(),
+        vec![0, 1]
+    );
+}
+
+#[test]
+fn agreement_waits_for_the_same_plans_everywhere() {
+    let t0 = Instant::now();
+    let (s, mut peers) = three(t0);
+    let plans: Vec<Vec<[f64; 4]>> = (0..3).map(|i| hover(&s, i, 5.0)).collect();
+    // States only, books never delivered: no agreement.
+    let mut now = t0;
+    for (i, p) in peers.iter_mut().enumerate() {
+        now = t0 + ms(100);
+        p.finish_build_with(now, Some(plans[i].clone()));
+        p.tick(now);
+    }
+    for _ in 0..40 {
+        now += ms(100);
+        exchange(&mut peers, now);
+    }
+    assert!(
+        peers.iter().all(|p| !p.node.done()),
+        "without each other's plans nobody may agree"
+    );
+    // With the books: all agree and finish.
+    let mut end = now;
+    while peers.iter().any(|p| p.finish.is_none()) {
+        end += ms(100);
+        assert!(
+            end - now < Duration::from_secs(20),
+            "no agreement with the books"
+        );
+        exchange_with_plans(&mut peers, &plans, end);
+    }
+    for p in &peers {
+        let agents: Vec<usize> = p
+            .node
+            .plan_book()
+            .iter()
+            .flatten()
+            .map(|e| e.agent)
+            .collect();
+        assert_eq!(agents, vec![0, 1, 2], "every plan everywhere");
+    }
+}
+
+#[test]
+fn a_dead_agents_plan_goes_with_it() {
+    let t0 = Instant::now();
+    let (s, mut peers) = three(t0);
+    let now = t0 + ms(100);
+    for (i, p) in peers.iter_mut().enumerate() {
+        p.finish_build_with(now, Some(hover(&s, i, 5.0)));
+        p.tick(now);
+    }
+    let book0 = peers[0].books.last().cloned().expect("book");
+    let m0 = peers[0].last().clone();
+    peers[2].hear(&m0, now);
+    peers[2].hear_plans(&book0, now);
+    peers[2].alive(0, true, now);
+    if peers[2].build.is_some() {
+        peers[2].finish_build(now + ms(10));
+    }
+    peers[2].alive(0, false, now + ms(50));
+    assert!(peers[2].node.dead().contains(&0));
+    assert!(
+        peers[2].node.plan_book()[0].is_none(),
+        "its plan is dropped"
+    );
+    for k in 0..4 {
+        if peers[2].build.is_some() {
+            peers[2].finish_build(now + ms(60 + k));
+        }
+    }
+    let r = peers[2].reserves.last().expect("a build after the death");
+    assert!(
+        r.plans.iter().all(|(k, _)| *k != 0),
+        "and no longer reserved"
+    );
+    // A late relay of the dead agent's plan is not taken back.
+    peers[2].hear_plans(&book0, now + ms(60));
+    assert!(peers[2].node.plan_book()[0].is_none());
+}
+
+#[test]
+fn a_plan_book_ahead_of_the_clock_or_malformed_is_dropped() {
+    let t0 = Instant::now();
+    let (s, mut peers) = three(t0);
+    let now = t0 + ms(100);
+    peers[0].finish_build_with(now, Some(hover(&s, 0, 5.0)));
+    peers[0].tick(now);
+    let good = peers[0].books.last().cloned().expect("book");
+    let mut ahead = good.clone();
+    ahead.entries[0].version = UNIX0 + 3_600_000;
+    let mut backwards = good.clone();
+    backwards.entries[0].points.reverse();
+    let mut impostor = good.clone();
+    impostor.sender = 2;
+    let base = peers[1].node.counters().plans_rejected;
+    peers[1].hear_plans(&ahead, now);
+    peers[1].hear_plans(&backwards, now);
+    // Heard on agent 0's key while claiming agent 2.
+    let a = peers[1].node.step(
+        Event::Plans {
+            src: 0,
+            bytes: impostor.encode(),
+        },
+        now,
+    );
+    peers[1].take(a);
+    let a = peers[1].node.step(
+        Event::Plans {
+            src: 0,
+            bytes: vec![0xff; 17],
+        },
+        now,
+    );
+    peers[1].take(a);
+    assert_eq!(peers[1].node.counters().plans_rejected, base + 4);
+    assert!(peers[1].node.plan_book()[0].is_none(), "nothing merged");
+    peers[1].hear_plans(&good, now);
+    assert!(peers[1].node.plan_book()[0].is_some(), "the good one is");
 }

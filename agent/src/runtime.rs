@@ -20,7 +20,7 @@ use crate::inbox::{Inbox, InboxStats};
 use crate::node::{Action, Duplicate, Event, Mismatch, Node, NodeConfig, NodeCounters};
 use crate::transport::{Inbound, Transport};
 use crate::wire::{Incarnation, Keys};
-use crate::worker::{BundleWorker, Commit, Report};
+use crate::worker::{plan_points, BundleWorker, Commit, Report};
 use crate::{AgentConfig, AgentError, Result, Security};
 use cbba::CbbaAgent;
 use cbba_results::{
@@ -79,8 +79,9 @@ pub async fn run(cfg: AgentConfig, shutdown: impl Future<Output = ()>) -> Result
 
     let (in_tx, mut in_rx) = mpsc::unbounded_channel();
     let inbox = Inbox::new(scenario.agents.len());
-    let transport = Transport::open(&cfg, &keys, inbox.clone(), in_tx).await?;
-    let (net, mut net_rx) = Netem::<Vec<u8>>::new(
+    let plans = Inbox::new(scenario.agents.len());
+    let transport = Transport::open(&cfg, &keys, inbox.clone(), plans.clone(), in_tx).await?;
+    let (net, mut net_rx) = Netem::<Wire>::new(
         cfg.netem.clone(),
         scenario.mission.seed,
         me,
@@ -131,7 +132,26 @@ pub async fn run(cfg: AgentConfig, shutdown: impl Future<Output = ()>) -> Result
                     }
                     Some((key_id, bytes)) => {
                         if node.admit(key_id) {
-                            net.push(key_id, bytes);
+                            net.push(key_id, Wire::State(bytes));
+                        }
+                        Vec::new()
+                    }
+                    None => Vec::new(),
+                }
+            }
+            _ = plans.ready() => {
+                for _ in 0..plans.take_rejected() {
+                    node.reject();
+                }
+                match plans.take() {
+                    // Our plan publisher sends only to other sessions.
+                    Some((key_id, _)) if key_id == me => {
+                        node.reject();
+                        Vec::new()
+                    }
+                    Some((key_id, bytes)) => {
+                        if node.admit(key_id) {
+                            net.push(key_id, Wire::Plans(bytes));
                         }
                         Vec::new()
                     }
@@ -146,9 +166,10 @@ pub async fn run(cfg: AgentConfig, shutdown: impl Future<Output = ()>) -> Result
                     node.step(Event::ForeignAlive { mission, id }, Instant::now())
                 }
             },
-            Some((src, bytes)) = net_rx.recv() => {
-                node.step(Event::State { src, bytes }, Instant::now())
-            }
+            Some((src, wire)) = net_rx.recv() => match wire {
+                Wire::State(bytes) => node.step(Event::State { src, bytes }, Instant::now()),
+                Wire::Plans(bytes) => node.step(Event::Plans { src, bytes }, Instant::now()),
+            },
             report = reports.recv() => match report {
                 Some(Report::Ready { secs }) => {
                     info!(scorer_s = secs, "planner ready");
@@ -156,11 +177,12 @@ pub async fn run(cfg: AgentConfig, shutdown: impl Future<Output = ()>) -> Result
                 }
                 Some(Report::Built { gen, agent, commit, secs }) => {
                     d.worker.reported(gen);
+                    let plan = commit.as_ref().map(|c| c.points.clone());
                     if commit.is_some() {
                         d.last_commit = commit;
                     }
                     tracing::debug!(gen, secs, used = agent.is_some(), "build back");
-                    node.step(Event::Built { gen, agent }, Instant::now())
+                    node.step(Event::Built { gen, agent, plan }, Instant::now())
                 }
                 Some(Report::Committed(c)) => {
                     d.last_commit = Some(c);
@@ -201,8 +223,14 @@ pub async fn run(cfg: AgentConfig, shutdown: impl Future<Output = ()>) -> Result
     let result = result(&cfg, &node, status, commit, counters, d.max_gap, start);
     let misconfigured = matches!(status, AgentStatus::DuplicateId | AgentStatus::WrongMission);
     if !misconfigured {
-        let plan = serde_json::to_vec(&result.legs).unwrap_or_default();
-        if let Err(e) = transport.publish_plan(plan).await {
+        // The final book, with the trajectory reported (observers read it).
+        let points = plan_points(
+            scenario.agents[me].start,
+            &result.legs,
+            scenario.mission.horizon,
+        );
+        let book = node.final_plans(points, Instant::now());
+        if let Err(e) = transport.publish_plan(book.encode()).await {
             warn!("{e}");
         }
     }
@@ -268,7 +296,16 @@ impl Driver<'_> {
                     }
                     Err(e) => warn!("{e}"),
                 },
-                Action::Build { gen, agent } => self.worker.build(gen, agent),
+                Action::Build {
+                    gen,
+                    agent,
+                    reserve,
+                } => self.worker.build(gen, agent, reserve),
+                Action::PublishPlans(book) => {
+                    if let Err(e) = self.transport.publish_plan(book.encode()).await {
+                        warn!("{e}");
+                    }
+                }
                 Action::Abandon { gen } => self.worker.abandon(gen),
                 Action::Finish(s) => finish = Some(s),
             }
@@ -322,6 +359,13 @@ impl Driver<'_> {
             }
         }
     }
+}
+
+/// What netem carries: state messages and plan books, still encoded.
+#[derive(Debug, Clone)]
+enum Wire {
+    State(Vec<u8>),
+    Plans(Vec<u8>),
 }
 
 async fn sleep_until_opt(at: Option<Instant>) {
@@ -401,6 +445,7 @@ fn result(
         stats: Default::default(),
         bundle_stats: Default::default(),
         declined: vec![],
+        points: vec![],
     });
     let agent = &scenario.agents[cfg.id];
     AgentResult {
@@ -448,6 +493,7 @@ fn result(
                 reason: match d {
                     cbba::Declined::NoFeasibleInsertion => DeclineReason::NoFeasibleInsertion,
                     cbba::Declined::NoPositiveScore => DeclineReason::NoPositiveScore,
+                    cbba::Declined::Reserved => DeclineReason::Reserved,
                 },
             })
             .collect(),

@@ -43,6 +43,7 @@ pub struct Transport {
     plan_pub: Publisher<'static>,
     token: Option<LivelinessToken>,
     _state_sub: Subscriber<()>,
+    _plan_sub: Subscriber<()>,
     _alive_sub: Subscriber<()>,
 }
 
@@ -111,11 +112,13 @@ pub fn zenoh_config(cfg: &AgentConfig) -> Result<zenoh::Config> {
 
 impl Transport {
     /// Opens the session and declares everything; state samples go to
-    /// `inbox`, liveliness changes to `tx`.
+    /// `inbox`, plan books to `plans` (also latest per sender), liveliness
+    /// changes to `tx`.
     pub async fn open(
         cfg: &AgentConfig,
         keys: &Keys,
         inbox: Inbox,
+        plans: Inbox,
         tx: mpsc::UnboundedSender<Inbound>,
     ) -> Result<Transport> {
         let me = cfg.id;
@@ -136,6 +139,7 @@ impl Transport {
         let plan_pub = session
             .declare_publisher(keys.plan(me))
             .congestion_control(CongestionControl::Block)
+            .allowed_destination(Locality::Remote)
             .await
             .map_err(|e| zerr("declare plan publisher", e))?;
         let k = keys.clone();
@@ -155,6 +159,19 @@ impl Transport {
             })
             .await
             .map_err(|e| zerr("declare state subscriber", e))?;
+        let k = keys.clone();
+        let plan_sub = session
+            .declare_subscriber(keys.plan_all())
+            .callback(move |sample| {
+                let key = sample.key_expr().as_str();
+                match k.id_of("plan", key) {
+                    Some(_) if sample.payload().len() > MAX_MESSAGE_BYTES => plans.reject(),
+                    Some(key_id) => plans.put(key_id, sample.payload().to_bytes().into_owned()),
+                    None => plans.reject(),
+                }
+            })
+            .await
+            .map_err(|e| zerr("declare plan subscriber", e))?;
         let k = keys.clone();
         let alive_sub = session
             .liveliness()
@@ -187,6 +204,7 @@ impl Transport {
             plan_pub,
             token: Some(token),
             _state_sub: state_sub,
+            _plan_sub: plan_sub,
             _alive_sub: alive_sub,
         })
     }
@@ -199,7 +217,7 @@ impl Transport {
             .map_err(|e| zerr("publish state", e))
     }
 
-    /// Publishes the committed plan (JSON).
+    /// Publishes an encoded plan book.
     pub async fn publish_plan(&self, bytes: Vec<u8>) -> Result<()> {
         self.plan_pub
             .put(bytes)

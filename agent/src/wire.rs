@@ -10,8 +10,11 @@
 use cbba::CbbaMessage;
 use serde::{Deserialize, Serialize};
 
-/// Wire format version; bumped on any change of [`StateMessage`].
-pub const WIRE_VERSION: u16 = 3;
+/// Wire format version; bumped on any change of [`StateMessage`] or [`PlanBook`].
+pub const WIRE_VERSION: u16 = 4;
+
+/// Most points one plan may carry (a polyline of a whole mission).
+pub const MAX_PLAN_POINTS: usize = 4096;
 
 /// Largest accepted message (bytes). A 100-agent, 1000-task state is ~30 kB.
 pub const MAX_MESSAGE_BYTES: usize = 1 << 20;
@@ -41,6 +44,9 @@ pub struct Gossip {
     pub converged: bool,
     /// It knew every agent converged on `digest` and is finishing.
     pub done: bool,
+    /// Its plan book's digest then ([`PlanBook::digest`]; 0 without
+    /// deconfliction): agreement needs the same plans everywhere too.
+    pub plans: u64,
 }
 
 impl Gossip {
@@ -118,6 +124,128 @@ pub struct StateMessage {
     /// still change, so nobody counts it as converged. Agents publish from
     /// their first moment with this set, so a slow planner is still heard.
     pub bidding: bool,
+    /// [`PlanBook::digest`] of the sender's plan book (0 without deconfliction).
+    pub plans: u64,
+}
+
+/// One agent's committed trajectory as a space-time polyline: (x, y, z, t)
+/// points, t non-decreasing, position linear in t between them, from t = 0
+/// (waiting at its start) to the horizon (hovering after its last task).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlanEntry {
+    /// Whose plan.
+    pub agent: usize,
+    /// Its owner's message counter when the plan was made (follows the
+    /// owner's unix ms): of two entries for one agent the higher is newer.
+    pub version: u64,
+    /// The polyline.
+    pub points: Vec<[f64; 4]>,
+}
+
+/// What an agent publishes on `cbba/<mission>/plan/<id>`: the latest plan
+/// it knows of every agent (its own included), so plans reach agents that
+/// are not neighbours of their owner, as gossip does
+/// (docs/deconfliction.md).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlanBook {
+    /// [`WIRE_VERSION`].
+    pub version: u16,
+    /// The sender's scenario digest, as in [`StateMessage`].
+    pub mission_hash: u64,
+    /// Who sent it (must match the key).
+    pub sender: usize,
+    /// At most one entry per agent, in increasing agent order.
+    pub entries: Vec<PlanEntry>,
+}
+
+impl PlanBook {
+    /// FNV-1a over every entry's (agent, version): two books with the same
+    /// digest hold the same plans.
+    pub fn digest_of<'a>(entries: impl Iterator<Item = &'a PlanEntry>) -> u64 {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for e in entries {
+            for x in [e.agent as u64, e.version] {
+                for b in x.to_le_bytes() {
+                    h ^= b as u64;
+                    h = h.wrapping_mul(0x0000_0100_0000_01b3);
+                }
+            }
+        }
+        h
+    }
+
+    /// This book's digest.
+    pub fn digest(&self) -> u64 {
+        Self::digest_of(self.entries.iter())
+    }
+
+    /// bincode bytes.
+    pub fn encode(&self) -> Vec<u8> {
+        bincode::serde::encode_to_vec(self, bincode_config()).unwrap_or_default()
+    }
+
+    /// Decodes and validates a book received on the key of agent `key_id`.
+    pub fn decode(
+        bytes: &[u8],
+        key_id: usize,
+        mission_hash: u64,
+        n_agents: usize,
+        horizon: f64,
+    ) -> Result<PlanBook, Reject> {
+        let book: PlanBook = decode_whole(bytes)?;
+        book.validate(key_id, mission_hash, n_agents, horizon)?;
+        Ok(book)
+    }
+
+    /// The checks of [`PlanBook::decode`] after decoding.
+    pub fn validate(
+        &self,
+        key_id: usize,
+        mission_hash: u64,
+        n_agents: usize,
+        horizon: f64,
+    ) -> Result<(), Reject> {
+        if self.version != WIRE_VERSION {
+            return Err(Reject::Version(self.version));
+        }
+        if self.mission_hash != mission_hash {
+            return Err(Reject::Mission {
+                hash: self.mission_hash,
+                mission: String::new(),
+            });
+        }
+        if self.sender != key_id {
+            return Err(Reject::Impostor {
+                claimed: self.sender,
+                key: key_id,
+            });
+        }
+        let bad = |m: String| Err(Reject::Plan(m));
+        let mut prev: Option<usize> = None;
+        for e in &self.entries {
+            if e.agent >= n_agents || prev.is_some_and(|p| e.agent <= p) {
+                return bad(format!("entry for agent {} out of range or order", e.agent));
+            }
+            prev = Some(e.agent);
+            if e.points.is_empty() || e.points.len() > MAX_PLAN_POINTS {
+                return bad(format!("agent {}: {} points", e.agent, e.points.len()));
+            }
+            let mut t_prev = 0.0;
+            for p in &e.points {
+                if !p.iter().all(|x| x.is_finite()) {
+                    return bad(format!("agent {}: a point is not finite", e.agent));
+                }
+                if p[3] < t_prev || p[3] < 0.0 || p[3] > horizon + 1e-6 {
+                    return bad(format!(
+                        "agent {}: time {} out of order or outside [0, {horizon}]",
+                        e.agent, p[3]
+                    ));
+                }
+                t_prev = p[3];
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Why a received message was dropped.
@@ -154,6 +282,8 @@ pub enum Reject {
     },
     #[error("bid {bid} on task {task} is above the largest the scenario permits ({max})")]
     BidTooHigh { task: usize, bid: f64, max: f64 },
+    #[error("plan book: {0}")]
+    Plan(String),
 }
 
 /// Key expressions of one mission.
@@ -197,6 +327,9 @@ impl Keys {
     pub fn state_all(&self) -> String {
         format!("cbba/{}/state/*", self.mission)
     }
+    pub fn plan_all(&self) -> String {
+        format!("cbba/{}/plan/*", self.mission)
+    }
     pub fn alive_all(&self) -> String {
         format!("cbba/{}/alive/*", self.mission)
     }
@@ -237,6 +370,22 @@ fn bincode_config() -> impl bincode::config::Config {
     bincode::config::standard().with_limit::<MAX_MESSAGE_BYTES>()
 }
 
+/// bincode of one `T` filling `bytes` exactly, within [`MAX_MESSAGE_BYTES`].
+fn decode_whole<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, Reject> {
+    if bytes.len() > MAX_MESSAGE_BYTES {
+        return Err(Reject::TooLarge(bytes.len()));
+    }
+    let (value, used): (T, usize) = bincode::serde::decode_from_slice(bytes, bincode_config())
+        .map_err(|e| Reject::Decode(e.to_string()))?;
+    if used != bytes.len() {
+        return Err(Reject::Decode(format!(
+            "{} trailing bytes",
+            bytes.len() - used
+        )));
+    }
+    Ok(value)
+}
+
 impl StateMessage {
     /// bincode bytes.
     pub fn encode(&self) -> Vec<u8> {
@@ -252,18 +401,7 @@ impl StateMessage {
         n_agents: usize,
         n_tasks: usize,
     ) -> Result<StateMessage, Reject> {
-        if bytes.len() > MAX_MESSAGE_BYTES {
-            return Err(Reject::TooLarge(bytes.len()));
-        }
-        let (msg, used): (StateMessage, usize) =
-            bincode::serde::decode_from_slice(bytes, bincode_config())
-                .map_err(|e| Reject::Decode(e.to_string()))?;
-        if used != bytes.len() {
-            return Err(Reject::Decode(format!(
-                "{} trailing bytes",
-                bytes.len() - used
-            )));
-        }
+        let msg: StateMessage = decode_whole(bytes)?;
         msg.validate(key_id, mission_hash, n_agents, n_tasks)?;
         Ok(msg)
     }
@@ -281,6 +419,7 @@ impl StateMessage {
         if let Some(g) = self.gossip.get_mut(k) {
             g.counter = self.cbba.counter;
             g.digest = self.digest;
+            g.plans = self.plans;
         }
         self
     }

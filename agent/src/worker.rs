@@ -14,7 +14,8 @@
 //! driver always has the trajectory of the last finished build at hand,
 //! even when it must stop while a solve is running.
 
-use cbba::{AnyScorer, CbbaAgent, Leg, PathEval, Scorer, ScorerStats};
+use crate::node::ReserveJob;
+use cbba::{AnyScorer, CbbaAgent, Leg, PathEval, Reservation, Scorer, ScorerStats, StgcsScorer};
 use cbba_results::LegResult;
 use scenario::Scenario;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -44,6 +45,9 @@ pub struct Commit {
     /// Unassigned tasks it left alone though its bundle had room, and why
     /// ([`cbba::CbbaAgent::declined`]).
     pub declined: Vec<(usize, cbba::Declined)>,
+    /// The whole trajectory as a space-time polyline ([`plan_points`]):
+    /// the agent's entry in the plan book.
+    pub points: Vec<[f64; 4]>,
 }
 
 /// What the worker sends back.
@@ -70,6 +74,7 @@ enum Job {
         gen: u64,
         agent: Box<CbbaAgent>,
         cancel: Arc<AtomicBool>,
+        reserve: Option<Box<ReserveJob>>,
     },
     Commit(Box<CbbaAgent>),
 }
@@ -103,11 +108,17 @@ impl BundleWorker {
         ))
     }
 
-    /// Starts building `agent`'s bundle as generation `gen`.
-    pub fn build(&mut self, gen: u64, agent: Box<CbbaAgent>) {
+    /// Starts building `agent`'s bundle as generation `gen`, planning
+    /// around `reserve` (deconfliction).
+    pub fn build(&mut self, gen: u64, agent: Box<CbbaAgent>, reserve: Option<Box<ReserveJob>>) {
         let cancel = Arc::new(AtomicBool::new(false));
         self.pending.push((gen, cancel.clone()));
-        let _ = self.jobs.send(Job::Build { gen, agent, cancel });
+        let _ = self.jobs.send(Job::Build {
+            gen,
+            agent,
+            cancel,
+            reserve,
+        });
     }
 
     /// Abandons build `gen` at its next leg.
@@ -169,6 +180,20 @@ impl Scorer for Cancellable<'_> {
     }
     fn cost_lower_bound(&self, from: &Departure, path: &[usize]) -> Option<f64> {
         self.inner.cost_lower_bound(from, path)
+    }
+    /// The inner scorer's own path evaluation (with deconfliction it
+    /// checks the final hover there); refused once cancelled.
+    fn evaluate_from(&mut self, from: &Departure, path: &[usize]) -> PathEval {
+        if self.cancel.load(Ordering::Relaxed) {
+            return PathEval {
+                legs: Vec::new(),
+                feasible: false,
+            };
+        }
+        self.inner.evaluate_from(from, path)
+    }
+    fn feasible_alone(&mut self, from: &Departure, path: &[usize]) -> Option<bool> {
+        self.inner.feasible_alone(from, path)
     }
     /// Solving ahead stops too once cancelled.
     fn prefetch(&mut self, paths: &[(Departure, Vec<usize>)], threads: usize) {
@@ -234,6 +259,20 @@ fn serve(
             return;
         }
     };
+    // Straight-line bids are flown with ST-GCS trajectories (the baseline
+    // of the paper's comparison, docs/deconfliction.md).
+    let mut flyer = match scenario.planner.bids {
+        scenario::Bids::Stgcs => None,
+        scenario::Bids::StraightLine => match stgcs_flyer(&scenario, me) {
+            Ok(f) => Some(f),
+            Err(e) => {
+                let _ = reports.send(Report::Failed(e));
+                return;
+            }
+        },
+    };
+    // The reservation version the scorers plan around.
+    let mut reserved: Option<u64> = None;
     let secs = t0.elapsed().as_secs_f64();
     info!(after_s = secs, "scorer ready");
     let _ = reports.send(Report::Ready { secs });
@@ -243,8 +282,31 @@ fn serve(
                 gen,
                 mut agent,
                 cancel,
+                reserve,
             } => {
                 let t = Instant::now();
+                if let Some(r) = reserve {
+                    if reserved != Some(r.version) {
+                        let res = reservations(&scenario, &r.plans);
+                        let margin = scenario.planner.separation_margin;
+                        scorer.set_reservations(res.clone(), margin);
+                        if let Some(f) = &mut flyer {
+                            f.set_reservations(res, margin);
+                        }
+                        reserved = Some(r.version);
+                    }
+                    // Bids = what is flown: when the current path no longer
+                    // flies the trajectory its bids were made with, bid again.
+                    if r.honest_under != r.version && flyer.is_none() && !agent.path().is_empty() {
+                        let (_, legs) = flown(&scenario, &agent, &mut scorer, None);
+                        let points =
+                            plan_points(scenario.agents[me].start, &legs, scenario.mission.horizon);
+                        if r.own_plan.as_ref() != Some(&points) {
+                            info!(gen, bundle = ?agent.bundle(), "a higher-priority plan changed this path: bidding again");
+                            agent.release_all();
+                        }
+                    }
+                }
                 agent.build_bundle(&mut Cancellable {
                     inner: &mut scorer,
                     cancel: &cancel,
@@ -260,7 +322,7 @@ fn serve(
                     }
                 } else {
                     debug!(gen, secs, bundle = ?agent.bundle(), "build finished");
-                    let commit = commit(&scenario, &agent, &mut scorer);
+                    let commit = commit(&scenario, &agent, &mut scorer, flyer.as_mut());
                     Report::Built {
                         gen,
                         agent: Some(agent),
@@ -269,7 +331,9 @@ fn serve(
                     }
                 }
             }
-            Job::Commit(agent) => Report::Committed(commit(&scenario, &agent, &mut scorer)),
+            Job::Commit(agent) => {
+                Report::Committed(commit(&scenario, &agent, &mut scorer, flyer.as_mut()))
+            }
         };
         if reports.send(report).is_err() {
             return;
@@ -289,16 +353,46 @@ fn with_service(mut curves: Vec<Vec<[f64; 4]>>, until: f64) -> Vec<Vec<[f64; 4]>
     curves
 }
 
-/// The committed trajectory of `agent`'s path: its legs from the scorer
-/// (the bid cache, so the arrivals bid are the arrivals flown).
-fn commit(scenario: &Scenario, agent: &CbbaAgent, scorer: &mut AnyScorer) -> Commit {
-    let committed = agent.committed(scorer);
-    let plans = scorer.leg_plans(&committed.path);
-    let declined = (0..scenario.tasks.len())
-        .filter_map(|j| agent.declined(scorer, j).map(|d| (j, d)))
-        .collect();
-    let legs: Vec<LegResult> = committed
-        .legs
+/// The ST-GCS scorer that flies straight-line bids.
+fn stgcs_flyer(scenario: &Scenario, me: usize) -> Result<StgcsScorer, cbba::CbbaError> {
+    let radius = scenario.agents[me].radius;
+    let graph = Arc::new(stgcs::WorldGraph::build(scenario, radius)?);
+    StgcsScorer::from_scenario(scenario, me, graph)
+}
+
+/// The higher-priority agents' plans as reservations.
+fn reservations(scenario: &Scenario, plans: &[(usize, Vec<[f64; 4]>)]) -> Vec<Reservation> {
+    plans
+        .iter()
+        .filter(|(k, _)| *k < scenario.agents.len())
+        .map(|(k, points)| Reservation {
+            agent: *k,
+            radius: scenario.agents[*k].radius,
+            points: points.clone(),
+        })
+        .collect()
+}
+
+/// The legs `agent`'s path is flown with: the bid legs (ST-GCS bids), or
+/// with `flyer` the ST-GCS legs of the path that straight-line bids won
+/// (up to the first it cannot fly). Also returns the bid legs' path.
+fn flown(
+    scenario: &Scenario,
+    agent: &CbbaAgent,
+    scorer: &mut AnyScorer,
+    flyer: Option<&mut StgcsScorer>,
+) -> (cbba::CommittedPath, Vec<LegResult>) {
+    let bid = agent.committed(scorer);
+    let (legs, plans) = match flyer {
+        None => (bid.legs.clone(), scorer.leg_plans(&bid.path)),
+        Some(f) => {
+            let eval = f.evaluate(&bid.path);
+            let path: Vec<usize> = eval.legs.iter().map(|l| l.task).collect();
+            let plans = f.leg_plans(&path);
+            (eval.legs, plans)
+        }
+    };
+    let results = legs
         .iter()
         .enumerate()
         .map(|(i, leg)| {
@@ -307,7 +401,7 @@ fn commit(scenario: &Scenario, agent: &CbbaAgent, scorer: &mut AnyScorer) -> Com
                 task: scenario.tasks[leg.task].name.clone(),
                 depart: leg.departure.time,
                 arrival: plan.map_or(leg.arrival_time, |p| p.arrival_time),
-                bid_arrival: leg.arrival_time,
+                bid_arrival: bid.legs.get(i).map_or(f64::NAN, |b| b.arrival_time),
                 cost: leg.cost,
                 lower_bound: plan.map_or(Some(leg.cost), |p| p.lower_bound),
                 control_points: with_service(
@@ -328,17 +422,81 @@ fn commit(scenario: &Scenario, agent: &CbbaAgent, scorer: &mut AnyScorer) -> Com
             }
         })
         .collect();
-    let finish_time = committed.path.last().map_or(0.0, |&j| {
-        committed.finish_time() + scenario.tasks[j].duration
-    });
+    (bid, results)
+}
+
+/// A whole trajectory as a space-time polyline: waiting at `start` from
+/// t = 0, each curve by its end points (the planner's curves are straight
+/// segments elevated to degree d; a curve that is not is kept as its
+/// control polygon), hovering at the last point until `horizon`.
+pub fn plan_points(start: [f64; 3], legs: &[LegResult], horizon: f64) -> Vec<[f64; 4]> {
+    let mut pts = vec![[start[0], start[1], start[2], 0.0]];
+    for c in legs.iter().flat_map(|l| &l.control_points) {
+        let (Some(a), Some(b)) = (c.first(), c.last()) else {
+            continue;
+        };
+        let d = (c.len() - 1).max(1) as f64;
+        let linear = c.iter().enumerate().all(|(i, p)| {
+            (0..4).all(|k| (p[k] - (a[k] + (b[k] - a[k]) * i as f64 / d)).abs() <= 1e-6)
+        });
+        let keep: &[[f64; 4]] = if linear { &[*a, *b] } else { c };
+        for p in keep {
+            let last = pts[pts.len() - 1];
+            if *p != last && p[3] >= last[3] {
+                pts.push(*p);
+            }
+        }
+    }
+    let last = pts[pts.len() - 1];
+    if horizon > last[3] {
+        pts.push([last[0], last[1], last[2], horizon]);
+    }
+    pts
+}
+
+/// The committed trajectory of `agent`'s path: its legs from the scorer
+/// (the bid cache, so the arrivals bid are the arrivals flown), or from
+/// `flyer` for straight-line bids.
+fn commit(
+    scenario: &Scenario,
+    agent: &CbbaAgent,
+    scorer: &mut AnyScorer,
+    flyer: Option<&mut StgcsScorer>,
+) -> Commit {
+    let (bid, legs) = flown(scenario, agent, scorer, flyer);
+    let declined = (0..scenario.tasks.len())
+        .filter_map(|j| agent.declined(scorer, j).map(|d| (j, d)))
+        .collect();
+    let path: Vec<usize> = legs
+        .iter()
+        .filter_map(|l| scenario.tasks.iter().position(|t| t.name == l.task))
+        .collect();
+    let arrivals: Vec<f64> = legs.iter().map(|l| l.arrival).collect();
+    let finish_time = match (path.last(), legs.last()) {
+        (Some(&j), Some(l)) => l.arrival + scenario.tasks[j].duration,
+        _ => 0.0,
+    };
+    let points = plan_points(
+        scenario.agents[agent.id()].start,
+        &legs,
+        scenario.mission.horizon,
+    );
+    if path.len() < bid.path.len() {
+        tracing::warn!(
+            won = ?bid.path,
+            flown = ?path,
+            "the path won cannot be flown whole: its later tasks are not served"
+        );
+    }
     Commit {
         bundle: agent.bundle().to_vec(),
-        path: committed.path.clone(),
-        arrivals: committed.arrivals.clone(),
+        path,
+        arrivals,
         finish_time,
         legs,
         stats: scorer.stats(),
         bundle_stats: agent.bundle_stats(),
         declined,
+        points,
     }
 }

@@ -25,12 +25,14 @@ fn good() -> StateMessage {
         digest,
         converged: true,
         done: false,
+        plans: 0,
     };
     gossip[2] = Gossip {
         counter: 9,
         digest: 77,
         converged: false,
         done: false,
+        plans: 0,
     };
     StateMessage {
         version: WIRE_VERSION,
@@ -41,6 +43,7 @@ fn good() -> StateMessage {
         digest,
         gossip,
         bidding: false,
+        plans: 0,
     }
 }
 

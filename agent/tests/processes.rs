@@ -162,6 +162,7 @@ fn inject(
                 digest,
                 converged: true,
                 done: true,
+                plans: 0,
             };
             StateMessage {
                 version: WIRE_VERSION,
@@ -172,6 +173,7 @@ fn inject(
                 digest,
                 gossip,
                 bidding: false,
+                plans: 0,
             }
             .encode()
         };
@@ -254,8 +256,16 @@ fn two_processes_agree_and_count_hostile_messages() {
     for x in &r {
         assert!(x.bundle.len() <= 2);
         assert_eq!(x.arrivals.len(), x.path.len());
+        // Straight-line bids are flown with ST-GCS trajectories: never
+        // earlier than the straight line at full speed.
         for leg in &x.legs {
-            assert_eq!(leg.arrival, leg.bid_arrival);
+            assert!(
+                leg.arrival >= leg.bid_arrival - 1e-9,
+                "{}: flown {} before the straight line's {}",
+                leg.task,
+                leg.arrival,
+                leg.bid_arrival
+            );
         }
         assert!(x.counters.messages_sent > 0 && x.counters.messages_received > 0);
         assert!(x.counters.netem_delayed > 0, "{:?}", x.counters);

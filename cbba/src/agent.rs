@@ -101,6 +101,10 @@ pub enum Declined {
     NoFeasibleInsertion,
     /// No insertion adds to its score (feasible or not).
     NoPositiveScore,
+    /// Every insertion is infeasible, but some would be feasible without
+    /// the reserved trajectories of other agents: blocked by a
+    /// higher-priority agent's trajectory.
+    Reserved,
 }
 
 /// The step's winner so far: (raw marginal score, task, insertion index).
@@ -584,12 +588,18 @@ impl CbbaAgent {
             return None;
         }
         let Some(step) = self.step(scorer, f64::INFINITY) else {
-            return Some(Declined::NoFeasibleInsertion);
+            let start = scorer.start();
+            return Some(match scorer.feasible_alone(&start, &self.path) {
+                Some(true) => Declined::Reserved,
+                _ => Declined::NoFeasibleInsertion,
+            });
         };
         // Whether some insertion is, or may be, feasible: only those whose
         // bound is positive are planned (bundle building prunes the same
         // way), so the others' feasibility stays unknown.
         let mut maybe = false;
+        // Some infeasible insertion would be feasible without reservations.
+        let mut reserved = false;
         for k in 0..=self.path.len() {
             let Some((u, dep, tail)) = self.optimistic(scorer, &step, j, k) else {
                 continue; // surely infeasible
@@ -604,11 +614,15 @@ impl CbbaAgent {
                     return None;
                 }
                 maybe = true;
+            } else if !reserved {
+                reserved = scorer.feasible_alone(&dep, &tail) == Some(true);
             }
         }
         // Unplanned insertions may be feasible: the weaker reason.
         Some(if maybe {
             Declined::NoPositiveScore
+        } else if reserved {
+            Declined::Reserved
         } else {
             Declined::NoFeasibleInsertion
         })

@@ -76,7 +76,13 @@
 //! [`Scorer`] plans one leg at a time; [`StraightLineScorer`] (the
 //! "Euclidean bids" baseline: straight lines at full speed, moving tasks
 //! intercepted) and [`StgcsScorer`] (ST-GCS legs through
-//! [`stgcs::Planner`], cached by exact departure state and task).
+//! [`stgcs::Planner`], cached by exact departure state and task). Given
+//! other agents' committed trajectories as [`Reservation`]s
+//! ([`StgcsScorer::set_reservations`]), the ST-GCS scorer re-plans every
+//! leg that comes too close around them, and a path whose final hover is
+//! in their way is infeasible (docs/deconfliction.md). A wrapper scorer
+//! must forward [`Scorer::evaluate_from`]: that is where the final hover is
+//! checked.
 
 mod agent;
 mod bound;
@@ -84,6 +90,7 @@ mod bundle;
 mod consensus;
 mod message;
 mod mission;
+mod reserve;
 mod scorer;
 #[cfg(feature = "sim")]
 pub mod sim;
@@ -95,8 +102,9 @@ pub use bundle::{BundleSettings, BundleStats};
 pub use consensus::{decide, Decision, EntryAction, Side};
 pub use message::{digest_of, CbbaMessage, Invalid};
 pub use mission::{mission_duration, CommittedPath};
+pub use reserve::Reservation;
 pub use scorer::{AnyScorer, Leg, PathEval, Scorer, ScorerStats};
-pub use stgcs_scorer::StgcsScorer;
+pub use stgcs_scorer::{StgcsScorer, MAX_ROUNDS};
 pub use straight::{intercept, StraightLineScorer};
 
 /// Errors of this crate: bad settings given by the caller.

@@ -60,6 +60,12 @@ pub struct ScorerStats {
     /// one has asked for (yet). The only counter that depends on the thread
     /// count: solves done = `solves + speculative`.
     pub speculative: u64,
+    /// Legs re-planned because their plan came too close to a reserved
+    /// trajectory ([`crate::StgcsScorer::set_reservations`]); each re-plan
+    /// is also one of `solves`.
+    pub deconflicted: u64,
+    /// World graphs built around reservations for those re-plans.
+    pub graphs: u64,
 }
 
 impl ScorerStats {
@@ -69,6 +75,8 @@ impl ScorerStats {
         self.cache_hits += o.cache_hits;
         self.pruned += o.pruned;
         self.speculative += o.speculative;
+        self.deconflicted += o.deconflicted;
+        self.graphs += o.graphs;
     }
 }
 
@@ -120,13 +128,22 @@ pub trait Scorer: Send {
     /// show in [`ScorerStats::speculative`]). The default does nothing.
     fn prefetch(&mut self, _paths: &[(Departure, Vec<usize>)], _threads: usize) {}
 
+    /// Whether `path` from `from` would be feasible if the scorer ignored
+    /// the reserved trajectories of other agents; `None` when it holds none
+    /// (the default). Tells "blocked by a reservation" from "infeasible".
+    fn feasible_alone(&mut self, _from: &Departure, _path: &[usize]) -> Option<bool> {
+        None
+    }
+
     /// Plans the legs of `path` from [`Scorer::start`], chained in time.
     fn evaluate(&mut self, path: &[usize]) -> PathEval {
         let start = self.start();
         self.evaluate_from(&start, path)
     }
 
-    /// Plans the legs of `path` from `from`, chained in time.
+    /// Plans the legs of `path` from `from`, chained in time. Scorers
+    /// with reservations check the final hover here too, so a wrapper must
+    /// forward it.
     fn evaluate_from(&mut self, from: &Departure, path: &[usize]) -> PathEval {
         let mut legs = Vec::with_capacity(path.len());
         let mut dep = *from;
@@ -184,6 +201,17 @@ impl AnyScorer {
         }
     }
 
+    /// Other agents' committed trajectories to keep clear of, with the
+    /// extra separation `margin` (m); see
+    /// [`StgcsScorer::set_reservations`]. The straight-line scorer ignores
+    /// them: its bids are distances, not trajectories, and nothing it
+    /// plans is flown.
+    pub fn set_reservations(&mut self, res: Vec<crate::Reservation>, margin: f64) {
+        if let AnyScorer::Stgcs(s) = self {
+            s.set_reservations(res, margin);
+        }
+    }
+
     fn inner(&mut self) -> &mut dyn Scorer {
         match self {
             AnyScorer::Stgcs(s) => s.as_mut(),
@@ -227,6 +255,12 @@ impl Scorer for AnyScorer {
     }
     fn prefetch(&mut self, paths: &[(Departure, Vec<usize>)], threads: usize) {
         self.inner().prefetch(paths, threads)
+    }
+    fn evaluate_from(&mut self, from: &Departure, path: &[usize]) -> PathEval {
+        self.inner().evaluate_from(from, path)
+    }
+    fn feasible_alone(&mut self, from: &Departure, path: &[usize]) -> Option<bool> {
+        self.inner().feasible_alone(from, path)
     }
 }
 

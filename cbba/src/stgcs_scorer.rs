@@ -7,6 +7,7 @@ use std::sync::Arc;
 use stgcs::{Departure, Plan, PlanStatus, Planner, Target, WorldGraph};
 
 use crate::bound::chain_bound;
+use crate::reserve::{self, HoverTask, ObsSet, Piece, Reservation, Reserved, Seg};
 use crate::scorer::{agent_of, Leg, PathEval, Scorer, ScorerStats};
 use crate::straight::intercept;
 use crate::Result;
@@ -27,6 +28,15 @@ type LegKey = ([u64; 3], u64, usize);
 /// Legs solved ahead by [`Scorer::prefetch`] wait in the cache uncounted;
 /// the first request for one counts the solve it stands for, so `solves`
 /// and `cache_hits` are those of a run without prefetching.
+///
+/// **Reservations** ([`StgcsScorer::set_reservations`]): every leg and
+/// path it returns then keeps clear of other agents' committed
+/// trajectories (docs/deconfliction.md, "Reservations in the planner"): a
+/// leg is planned alone (that cache is kept), checked exactly against the
+/// reservations, and re-planned around the parts it comes too close to,
+/// as moving obstacles in a world graph of their own, until clean (at most
+/// [`MAX_ROUNDS`] re-plans; then infeasible). Solving ahead never
+/// re-plans: a path whose leg would need it is not solved further ahead.
 pub struct StgcsScorer {
     planner: Planner,
     start: Departure,
@@ -35,7 +45,45 @@ pub struct StgcsScorer {
     durations: Vec<f64>,
     cache: BTreeMap<LegKey, Cached>,
     stats: ScorerStats,
+    /// The world the re-planning graphs are built from (`None` for a
+    /// scorer made by [`StgcsScorer::new`]: a leg that conflicts is then
+    /// infeasible).
+    base: Option<Arc<scenario::Scenario>>,
+    /// This agent's id, when known: its own reservation is ignored.
+    id: Option<usize>,
+    /// The agent's radius (the world graph's).
+    radius: f64,
+    /// The tasks as the service-hover check sees them.
+    hovers: Vec<HoverTask>,
+    /// The reservations as given, and the margin (a repeated call with the
+    /// same ones keeps the deconflicted legs).
+    given: (Vec<Reservation>, f64),
+    /// The reservations in checkable form.
+    reserved: Reserved,
+    /// Legs checked against the current reservations: the alone plan when
+    /// clean, else the re-planned one (feasible or not).
+    deconf: BTreeMap<LegKey, Arc<Plan>>,
+    /// Planners over world graphs with reservation parts added, by the
+    /// obstacles' geometry (kept across reservation changes: the same boxes
+    /// are the same world; cleared when it holds [`MAX_WORLDS`]).
+    worlds: BTreeMap<Geom, Arc<Planner>>,
+    /// Re-plans by (leg, the added obstacles' geometry): a pure function of
+    /// the two, so kept across reservation changes; a leg whose conflicts
+    /// are with parts that did not move is re-checked, not re-solved
+    /// (cleared when it holds [`MAX_REPLANS`]).
+    replans: BTreeMap<(LegKey, Geom), Arc<Plan>>,
 }
+
+/// The added obstacles of a re-planning world, canonical: per box its
+/// min, max, velocity, start, end as bits, sorted.
+type Geom = Vec<[u64; 11]>;
+
+/// Re-plans per leg before a leg that still conflicts is given up.
+pub const MAX_ROUNDS: usize = 8;
+/// Re-planning world graphs kept at a time.
+const MAX_WORLDS: usize = 32;
+/// Re-planned legs kept at a time.
+const MAX_REPLANS: usize = 4096;
 
 /// A solved leg; `counted` is false while it was only solved ahead.
 struct Cached {
@@ -71,7 +119,6 @@ impl StgcsScorer {
         tasks: &[scenario::Task],
     ) -> StgcsScorer {
         StgcsScorer {
-            planner,
             start: Departure {
                 position: start,
                 time: 0.0,
@@ -81,6 +128,25 @@ impl StgcsScorer {
             durations: tasks.iter().map(|t| t.duration).collect(),
             cache: BTreeMap::new(),
             stats: ScorerStats::default(),
+            base: None,
+            id: None,
+            radius: planner.graph().radius(),
+            hovers: tasks
+                .iter()
+                .enumerate()
+                .map(|(task, t)| HoverTask {
+                    task,
+                    position: t.position,
+                    velocity: t.velocity,
+                    duration: t.duration,
+                })
+                .collect(),
+            given: (Vec::new(), 0.0),
+            reserved: Reserved::default(),
+            deconf: BTreeMap::new(),
+            worlds: BTreeMap::new(),
+            replans: BTreeMap::new(),
+            planner,
         }
     }
 
@@ -93,7 +159,56 @@ impl StgcsScorer {
         let a = agent_of(s, agent)?;
         let settings = stgcs::PlannerSettings::from_scenario(s, agent);
         let planner = Planner::new(graph, settings)?;
-        Ok(Self::new(planner, a.start, a.max_speed, &s.tasks))
+        let mut sc = Self::new(planner, a.start, a.max_speed, &s.tasks);
+        sc.base = Some(Arc::new(s.clone()));
+        sc.id = Some(agent);
+        Ok(sc)
+    }
+
+    /// Keeps every leg and path this scorer returns from now on at least
+    /// r_me + r_other + `margin` (centre to centre) from every reservation
+    /// at every instant: each leg's flight, its service-time hover, and the
+    /// hover after a path's last task until the horizon (a path whose
+    /// final hover conflicts is infeasible at its last leg). Reservations
+    /// of this agent's own id are ignored; the wait at the start before the
+    /// first departure is not checked here. Replacing them drops only the
+    /// legs checked against the old ones (the same ones again keep them);
+    /// their re-plans are kept by the geometry they avoided, so a leg whose
+    /// conflicts are with parts that did not change is checked again but
+    /// not solved again. An empty list restores the alone plans.
+    pub fn set_reservations(&mut self, res: Vec<Reservation>, margin: f64) {
+        if self.given.0 == res && self.given.1.to_bits() == margin.to_bits() {
+            return;
+        }
+        self.reserved = Reserved::new(res.clone(), margin, self.radius, self.id);
+        self.given = (res, margin);
+        self.deconf.clear();
+    }
+
+    /// Drops the re-planned legs and re-planning worlds kept across
+    /// reservation changes (and the legs checked against the current
+    /// ones): what `set_reservations` did before they were kept, for
+    /// comparisons, or to free memory. Changes no result.
+    pub fn forget_replans(&mut self) {
+        self.deconf.clear();
+        self.replans.clear();
+        self.worlds.clear();
+    }
+
+    /// The reservations set last.
+    pub fn reservations(&self) -> &[Reservation] {
+        &self.given.0
+    }
+
+    /// The plan of one leg as this scorer returns it: re-planned around the
+    /// reservations when it needed that, else the alone plan; `None` if it
+    /// was never solved.
+    pub fn effective(&self, from: &Departure, task: usize) -> Option<&Arc<Plan>> {
+        let k = key(from, task);
+        if self.reserved.is_empty() {
+            return self.cache.get(&k).map(|c| &c.plan);
+        }
+        self.deconf.get(&k)
     }
 
     /// Cached legs (feasible or not, solved ahead or not).
@@ -101,7 +216,8 @@ impl StgcsScorer {
         self.cache.len()
     }
 
-    /// The cached plan of one leg, if it was ever solved.
+    /// The cached alone plan of one leg (reservations ignored), if it was
+    /// ever solved.
     pub fn cached(&self, from: &Departure, task: usize) -> Option<&Arc<Plan>> {
         self.cache.get(&key(from, task)).map(|c| &c.plan)
     }
@@ -113,7 +229,14 @@ impl StgcsScorer {
         f64::from(st.order) * st.min_dt
     }
 
+    /// The leg as returned: alone, then checked against the reservations.
     fn plan(&mut self, from: &Departure, task: usize) -> Option<Arc<Plan>> {
+        let alone = self.plan_alone(from, task)?;
+        Some(self.deconflict(from, task, alone))
+    }
+
+    /// The leg planned as if the agent were alone in the sky (cached).
+    fn plan_alone(&mut self, from: &Departure, task: usize) -> Option<Arc<Plan>> {
         let k = key(from, task);
         if let Some(c) = self.cache.get_mut(&k) {
             return Some(c.take(&mut self.stats));
@@ -132,6 +255,190 @@ impl StgcsScorer {
             },
         );
         Some(plan)
+    }
+
+    /// `alone` checked against the reservations, re-planned if it needs
+    /// it (cached per leg until the reservations change).
+    fn deconflict(&mut self, from: &Departure, task: usize, alone: Arc<Plan>) -> Arc<Plan> {
+        if self.reserved.is_empty() || alone.status != PlanStatus::Solved {
+            return alone;
+        }
+        let k = key(from, task);
+        if let Some(p) = self.deconf.get(&k) {
+            return p.clone();
+        }
+        let out = self.replan(from, task, alone);
+        self.deconf.insert(k, out.clone());
+        out
+    }
+
+    /// What solving ahead may use without re-planning: the checked leg
+    /// when known, the alone plan when it is clean, else `None`.
+    fn deconflict_quiet(
+        &mut self,
+        from: &Departure,
+        task: usize,
+        alone: Arc<Plan>,
+    ) -> Option<Arc<Plan>> {
+        if self.reserved.is_empty() || alone.status != PlanStatus::Solved {
+            return Some(alone);
+        }
+        let k = key(from, task);
+        if let Some(p) = self.deconf.get(&k) {
+            return Some(p.clone());
+        }
+        let hits = reserve::conflicts(
+            &self.reserved,
+            &alone.control_points,
+            alone.arrival_time,
+            &self.hovers[task],
+            &ObsSet::new(),
+        );
+        hits.is_empty().then(|| {
+            self.deconf.insert(k, alone.clone());
+            alone
+        })
+    }
+
+    /// The constraint-generation loop: check, add the reservation parts
+    /// hit as obstacles, re-plan in that world, until clean; a leg that
+    /// cannot be cleaned (infeasible re-plan, no new part hit, or
+    /// [`MAX_ROUNDS`] re-plans) is infeasible.
+    fn replan(&mut self, from: &Departure, task: usize, alone: Arc<Plan>) -> Arc<Plan> {
+        let hover = self.hovers[task];
+        let mut set = ObsSet::new();
+        let mut plan = alone.clone();
+        for round in 0..=MAX_ROUNDS {
+            let hits = reserve::conflicts(
+                &self.reserved,
+                &plan.control_points,
+                plan.arrival_time,
+                &hover,
+                &set,
+            );
+            if hits.is_empty() {
+                return plan;
+            }
+            if round == 0 {
+                self.stats.deconflicted += 1;
+            }
+            let before = set.len();
+            set.extend(hits);
+            if set.len() == before || round == MAX_ROUNDS {
+                break;
+            }
+            let Some(geom) = self.geometry(&set) else {
+                break;
+            };
+            let memo = (key(from, task), geom);
+            let mut next = match self.replans.get(&memo) {
+                Some(p) => {
+                    self.stats.cache_hits += 1;
+                    (**p).clone()
+                }
+                None => {
+                    let Some(planner) = self.planner_for(&memo.1) else {
+                        break;
+                    };
+                    self.stats.solves += 1;
+                    let p = planner.plan(from, &self.targets[task]);
+                    if self.replans.len() >= MAX_REPLANS {
+                        self.replans.clear();
+                    }
+                    self.replans.insert(memo, Arc::new(p.clone()));
+                    p
+                }
+            };
+            // The leg's solve times are those of all its solves.
+            next.relaxation_ms += plan.relaxation_ms;
+            next.rounding_ms += plan.rounding_ms;
+            next.solve_ms += plan.solve_ms;
+            plan = Arc::new(next);
+            if plan.status != PlanStatus::Solved {
+                return plan;
+            }
+        }
+        Arc::new(blocked(&plan))
+    }
+
+    /// The moving obstacles that keep a leg clear of the reservation parts
+    /// `set`, canonical (see [`Geom`]); `None` without a base scenario.
+    fn geometry(&self, set: &ObsSet) -> Option<Geom> {
+        let horizon = self.base.as_ref()?.mission.horizon;
+        let mut g: Geom = reserve::obstacles(&self.reserved, set, &self.hovers, horizon)
+            .iter()
+            .map(|o| {
+                let mut b = [0u64; 11];
+                let v = o.min.iter().chain(&o.max).chain(&o.velocity);
+                for (x, y) in b.iter_mut().zip(v) {
+                    *x = y.to_bits();
+                }
+                b[9] = o.start.to_bits();
+                b[10] = o.end_time().to_bits();
+                b
+            })
+            .collect();
+        g.sort_unstable();
+        Some(g)
+    }
+
+    /// A planner over the world with the obstacles `geom` added; `None`
+    /// without a base scenario or if the graph cannot be built (the leg is
+    /// then infeasible, never unsafe).
+    fn planner_for(&mut self, geom: &Geom) -> Option<Arc<Planner>> {
+        if let Some(p) = self.worlds.get(geom) {
+            return Some(p.clone());
+        }
+        let mut world = (**self.base.as_ref()?).clone();
+        let f = |b: &[u64]| -> [f64; 3] { std::array::from_fn(|k| f64::from_bits(b[k])) };
+        world
+            .world
+            .moving_obstacles
+            .extend(
+                geom.iter()
+                    .enumerate()
+                    .map(|(i, b)| scenario::MovingObstacle {
+                        name: format!("reserved-{i}"),
+                        min: f(&b[0..3]),
+                        max: f(&b[3..6]),
+                        velocity: f(&b[6..9]),
+                        start: f64::from_bits(b[9]),
+                        end: Some(f64::from_bits(b[10])),
+                    }),
+            );
+        let graph = WorldGraph::build(&world, self.radius).ok()?;
+        self.stats.graphs += 1;
+        let planner = Planner::new(Arc::new(graph), self.planner.settings().clone()).ok()?;
+        let planner = Arc::new(planner);
+        if self.worlds.len() >= MAX_WORLDS {
+            self.worlds.clear();
+        }
+        self.worlds.insert(geom.clone(), planner.clone());
+        Some(planner)
+    }
+
+    /// Whether hovering at the end of `leg` (a path's last) from its
+    /// arrival until the horizon keeps clear of every reservation.
+    fn final_hover_clear(&self, leg: &Leg) -> bool {
+        if self.reserved.is_empty() {
+            return true;
+        }
+        let horizon = self.planner.graph().horizon().max(leg.arrival_time);
+        let hover = Seg::hover(leg.next.position, leg.arrival_time, horizon);
+        !self.reserved.hits(&Piece::Line(hover))
+    }
+
+    /// Makes `eval` infeasible at its last leg when that leg's final hover
+    /// conflicts with a reservation.
+    fn check_final(&self, eval: &mut PathEval) {
+        if eval.feasible {
+            if let Some(last) = eval.legs.last() {
+                if !self.final_hover_clear(last) {
+                    eval.legs.pop();
+                    eval.feasible = false;
+                }
+            }
+        }
     }
 
     /// Plans the paths leg by leg in waves (every path's first leg, then
@@ -193,6 +500,8 @@ impl StgcsScorer {
             if wave.is_empty() {
                 break;
             }
+            // Legs re-planned around reservations are planned one by one
+            // below; only the alone legs are solved in parallel.
             let plans = solve_all(&self.planner, &jobs, threads);
             for ((k, _, _), plan) in jobs.iter().zip(plans) {
                 let plan = Arc::new(plan);
@@ -206,9 +515,15 @@ impl StgcsScorer {
             }
             for (i, k) in wave {
                 let task = paths[i].1[depth];
-                let leg = k.and_then(|k| {
-                    leg_of(&self.cache[&k].plan, &dep[i], task, self.durations[task])
+                let plan = k.and_then(|k| {
+                    let alone = self.cache[&k].plan.clone();
+                    if count {
+                        Some(self.deconflict(&dep[i], task, alone))
+                    } else {
+                        self.deconflict_quiet(&dep[i], task, alone)
+                    }
                 });
+                let leg = plan.and_then(|p| leg_of(&p, &dep[i], task, self.durations[task]));
                 match leg {
                     Some(l) => {
                         dep[i] = l.next;
@@ -217,6 +532,9 @@ impl StgcsScorer {
                     None => out[i].feasible = false,
                 }
             }
+        }
+        for e in &mut out {
+            self.check_final(e);
         }
         out
     }
@@ -252,6 +570,23 @@ fn solve_all(planner: &Planner, jobs: &[(LegKey, Departure, Target)], threads: u
     });
     done.sort_unstable_by_key(|(i, _)| *i);
     done.into_iter().map(|(_, p)| p).collect()
+}
+
+/// A leg given up on: `plan` (the last re-plan, still conflicting) made
+/// infeasible, without a trajectory (no [`stgcs::NoPlanReason`] fits, so
+/// none is given).
+fn blocked(plan: &Plan) -> Plan {
+    Plan {
+        status: PlanStatus::Infeasible,
+        cost: f64::INFINITY,
+        lower_bound: None,
+        bound_source: None,
+        reason: None,
+        arrival_time: f64::NAN,
+        set_path: Vec::new(),
+        control_points: Vec::new(),
+        ..plan.clone()
+    }
 }
 
 /// The leg a solved plan describes; `None` unless solved with finite numbers.
@@ -291,6 +626,47 @@ impl Scorer for StgcsScorer {
 
     fn stats(&self) -> ScorerStats {
         self.stats
+    }
+
+    /// The legs one after another, then the final hover checked against
+    /// the reservations.
+    fn evaluate_from(&mut self, from: &Departure, path: &[usize]) -> PathEval {
+        let mut legs = Vec::with_capacity(path.len());
+        let mut dep = *from;
+        let mut feasible = true;
+        for &task in path {
+            match self.leg(&dep, task) {
+                Some(l) => {
+                    dep = l.next;
+                    legs.push(l);
+                }
+                None => {
+                    feasible = false;
+                    break;
+                }
+            }
+        }
+        let mut eval = PathEval { legs, feasible };
+        self.check_final(&mut eval);
+        eval
+    }
+
+    /// The alone legs one after another (counted like any request).
+    fn feasible_alone(&mut self, from: &Departure, path: &[usize]) -> Option<bool> {
+        if self.reserved.is_empty() {
+            return None;
+        }
+        let mut dep = *from;
+        for &task in path {
+            let Some(plan) = self.plan_alone(&dep, task) else {
+                return Some(false);
+            };
+            let Some(l) = leg_of(&plan, &dep, task, self.durations[task]) else {
+                return Some(false);
+            };
+            dep = l.next;
+        }
+        Some(true)
     }
 
     /// The planner's cost is w_time · (arrival − departure) + w_distance ·
@@ -334,13 +710,10 @@ impl Scorer for StgcsScorer {
         if !eval.feasible {
             return None;
         }
+        // The plans bid are the plans flown: re-planned where needed.
         eval.legs
             .iter()
-            .map(|l| {
-                self.cache
-                    .get(&key(&l.departure, l.task))
-                    .map(|c| c.plan.clone())
-            })
+            .map(|l| self.effective(&l.departure, l.task).cloned())
             .collect()
     }
 }

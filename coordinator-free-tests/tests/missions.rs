@@ -8,6 +8,7 @@ mod missions {
     pub mod bad_input;
     pub mod common;
     pub mod crash;
+    pub mod deconfliction;
     pub mod faults;
     pub mod flood;
     pub mod forgery;

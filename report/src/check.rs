@@ -3,14 +3,12 @@
 //! The mission report ([`crate::summarize`]) and the coordinator-free tests
 //! both judge runs with it.
 
-use crate::traj::{min_separation, Separation, Trajectory};
+use crate::separation::{check_separation, Separation};
+use crate::traj::Trajectory;
 use crate::verify::{verify_agent, AgentVerification, Verification};
 use cbba_results::AgentResult;
 use scenario::Scenario;
 use std::collections::{BTreeMap, BTreeSet};
-
-/// Time step of the inter-agent separation check (s).
-pub const SEPARATION_STEP_S: f64 = 0.01;
 
 /// What [`check`] found.
 #[derive(Debug, Clone, PartialEq)]
@@ -34,8 +32,12 @@ pub struct Invariants {
     pub verification: Verification,
     /// Each present agent's trajectory, by id (agents with no path are skipped).
     pub per_agent: BTreeMap<usize, AgentVerification>,
-    /// Closest approach of two agents (reported, not judged).
+    /// Closest approach of two agents: the pair with the smallest
+    /// clearance (distance minus r_i + r_j + margin).
     pub separation: Option<Separation>,
+    /// Every pair closer than required, worst first (a problem with
+    /// `planner.deconflict`, a note without).
+    pub separation_violations: Vec<Separation>,
     /// The agreed view, one entry per task in scenario order.
     pub view: Vec<AgreedTask>,
     /// Task name → committed arrival.
@@ -91,8 +93,12 @@ pub fn check(scenario: &Scenario, alive: &[&AgentResult], absent: &BTreeSet<usiz
     found.problems.splice(0..0, double);
     let wins_held = won_tasks_are_held(scenario, alive, absent, &view, &mut found);
     let completeness = completeness(scenario, alive, absent, &view, &mut found);
-    let verified = verification(scenario, alive, &mut found);
+    let mut verified = verification(scenario, alive, &mut found);
     let separation = separation(scenario, alive, &mut found);
+    let total = &mut verified.total;
+    total.separated = separation.separated;
+    total.min_separation_m = separation.closest.as_ref().map(|s| s.clearance_m);
+    total.ok &= separation.separated || !scenario.planner.deconflict;
     Invariants {
         agreed,
         conflict_free: held.conflict_free && held.double_assigned.is_empty() && wins_held,
@@ -101,7 +107,8 @@ pub fn check(scenario: &Scenario, alive: &[&AgentResult], absent: &BTreeSet<usiz
         completed: held.holder.len(),
         verification: verified.total,
         per_agent: verified.per_agent,
-        separation,
+        separation: separation.closest,
+        separation_violations: separation.violations,
         view,
         arrival_of: held.arrival_of,
         holder: held.holder,
@@ -402,28 +409,92 @@ fn verification(scenario: &Scenario, alive: &[&AgentResult], found: &mut Finding
         }
         per_agent.insert(r.id, v);
     }
+    let gap = total.checks.max_bid_gap_s;
+    if scenario.planner.bids == scenario::Bids::StraightLine && gap > 1e-6 {
+        found.notes.push(format!(
+            "straight-line bids: flown arrivals differ from the bids' by up to {gap:.2} s (bids = commits not required)"
+        ));
+    }
     Verified { total, per_agent }
 }
 
-/// The closest approach of two present agents (a note when closer than
-/// their radii: CBBA+ST-GCS does not deconflict agents).
-fn separation(
-    scenario: &Scenario,
-    alive: &[&AgentResult],
-    found: &mut Findings,
-) -> Option<Separation> {
+/// What [`separation`] found.
+struct Separated {
+    /// The pair with the smallest clearance.
+    closest: Option<Separation>,
+    /// Every pair closer than required, worst first.
+    violations: Vec<Separation>,
+    /// No pair too close and nothing left unchecked.
+    separated: bool,
+}
+
+/// Violating pairs named one problem each, the rest counted.
+const MAX_PAIR_LINES: usize = 5;
+
+/// Every pair of present agents at least r_i + r_j +
+/// `planner.separation_margin` apart at every instant from 0 to the horizon
+/// ([`check_separation`]). Present agents fly their committed trajectories
+/// (one without a path hovers at its start all mission); agents not given
+/// (killed, without a usable result, beyond a partition) are not in the
+/// air. A problem with `planner.deconflict`, a note without.
+fn separation(scenario: &Scenario, alive: &[&AgentResult], found: &mut Findings) -> Separated {
     let trajs: Vec<Trajectory> = (alive.iter())
         .map(|r| Trajectory::from_result(r, scenario.agents[r.id].start))
         .collect();
     let radii: Vec<f64> = alive.iter().map(|r| scenario.agents[r.id].radius).collect();
-    let separation = min_separation(&trajs, &radii, SEPARATION_STEP_S);
-    if let Some(s) = separation.as_ref().filter(|s| !s.ok) {
+    let planner = &scenario.planner;
+    let c = check_separation(
+        &trajs,
+        &radii,
+        planner.separation_margin,
+        scenario.mission.horizon,
+    );
+    let name = |id: usize| scenario.agents.get(id).map_or("?", |a| a.name.as_str());
+    let line = |s: &Separation| {
+        // Enough digits that a touch never reads "2.00 m apart, need 2.00 m".
+        let digits = if -s.clearance_m < 0.01 { 6 } else { 2 };
+        format!(
+            "agents {} ({}) and {} ({}) {:.digits$} m apart at t = {:.2} s, need {:.digits$} m",
+            s.agents[0],
+            name(s.agents[0]),
+            s.agents[1],
+            name(s.agents[1]),
+            s.min_distance_m,
+            s.time_s,
+            s.required_m
+        )
+    };
+    if planner.deconflict {
+        for v in c.violations.iter().take(MAX_PAIR_LINES) {
+            found.problems.push(format!("separation: {}", line(v)));
+        }
+        if c.violations.len() > MAX_PAIR_LINES {
+            found.problems.push(format!(
+                "separation: {} more pairs closer than required (summary.json: separation)",
+                c.violations.len() - MAX_PAIR_LINES
+            ));
+        }
+        for u in &c.unchecked {
+            (found.problems).push(format!("separation not checked exactly: {u}"));
+        }
+    } else if let Some(s) = &c.closest {
         found.notes.push(format!(
-            "agents {} and {} come within {:.2} m at t = {:.2} s (radii sum {:.2} m): not deconflicted",
-            s.agents[0], s.agents[1], s.min_distance_m, s.time_s, s.required_m
+            "not deconflicted (planner.deconflict = false): closest pair {}{}",
+            line(s),
+            match c.violations.len() {
+                0 => String::new(),
+                n => format!("; {n} pairs closer than required"),
+            }
         ));
+        for u in &c.unchecked {
+            (found.notes).push(format!("separation not checked exactly: {u}"));
+        }
     }
-    separation
+    Separated {
+        separated: c.separated(),
+        closest: c.closest,
+        violations: c.violations,
+    }
 }
 
 /// "0 and 1", "0, 1 and 2".

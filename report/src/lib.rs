@@ -22,14 +22,20 @@
 //!    (x, y, z, t)) passes [`stgcs::verify::verify_trajectory`] (clearance
 //!    from static and moving obstacles, speed, bounds, horizon, task met at
 //!    its claimed time), starts at the agent's start, and its arrivals equal
-//!    the arrivals the bids were computed with.
+//!    the arrivals the bids were computed with (with `planner.bids =
+//!    "straight-line"` the difference is a note: those bids are estimates);
+//! 6. **separated**: ‖sᵢ(t) − sₖ(t)‖ ≥ rᵢ + rₖ + margin (scenario
+//!    `planner.separation_margin`) for every pair of survivors and every t
+//!    in [0, horizon], checked exactly in continuous time by
+//!    [`check_separation`] (branch and bound with speed and acceleration
+//!    bounds from the control points, tolerance [`SEPARATION_TOL_M`]),
+//!    independently of the planner; measured but not required when
+//!    `planner.deconflict = false`.
 //!
-//! The minimum inter-agent distance minₜ minᵢ<ₖ ‖sᵢ(t) − sₖ(t)‖ is sampled
-//! every [`SEPARATION_STEP_S`] and reported, not judged: CBBA+ST-GCS does
-//! not deconflict agents from each other. Mission duration is the latest task
+//! Mission duration is the latest task
 //! arrival; convergence time the latest `converged_after_s` of a survivor,
 //! agreement time the latest `agreed_after_s`: facts from the result files,
-//! never from logs. Conditions 2–5 and the separation are one checker,
+//! never from logs. Conditions 2–6 are one checker,
 //! [`check`], which the coordinator-free tests use too.
 //!
 //! ## Pictures
@@ -39,20 +45,29 @@
 //! `space-time-y.svg`. [`read_runs`], [`sweep_csv`] and [`plot_sweep`] aggregate fault-sweep runs into a CSV
 //! and a convergence-time plot; [`read_scale_run`], [`render_scale`],
 //! [`scale_markdown`] and [`plot_scale`] do the same for the scaling bench
-//! (`scripts/scale-bench.sh`): figures per mission size and a plot of them.
+//! (`scripts/scale-bench.sh`): figures per mission size and a plot of them;
+//! [`read_compare_run`], [`compare_markdown`], [`compare_csv`] and
+//! [`plot_compare`] put runs with ST-GCS and straight-line bids side by side
+//! (`scripts/compare-bids.sh`).
 
 mod check;
+mod compare;
 mod error;
 mod files;
 mod plot;
 mod scale;
+mod separation;
 mod summary;
 mod sweep;
 mod table;
 mod traj;
 mod verify;
 
-pub use check::{check, AgreedTask, Invariants, SEPARATION_STEP_S};
+pub use check::{check, AgreedTask, Invariants};
+pub use compare::{
+    markdown as compare_markdown, plot as plot_compare, read_compare_run, render as render_compare,
+    to_csv as compare_csv, CompareRow, COMPARE_CSV_HEADER,
+};
 pub use error::{ReportError, Result};
 pub use files::{agent_file_path, read_agent_file, AgentFile};
 pub use plot::{agent_colour, clip_rect, clip_segment, convex_hull, draw_all};
@@ -61,6 +76,7 @@ pub use scale::{
     render as render_scale, run_from_summary, to_csv as scale_csv, ScaleGroup, ScaleRun,
     SCALE_CSV_HEADER,
 };
+pub use separation::{check_separation, Separation, SeparationCheck, SEPARATION_TOL_M};
 pub use summary::{
     summarize, summarize_dir, AgentSummary, DoubleAssignment, Outcome, RunInfo, Summary,
     TaskSummary,
@@ -70,7 +86,7 @@ pub use sweep::{
     to_csv as sweep_csv, SweepRow, CSV_HEADER,
 };
 pub use table::render as render_table;
-pub use traj::{bezier, min_separation, Separation, Trajectory};
+pub use traj::{bezier, Trajectory};
 pub use verify::{verify_agent, AgentVerification, TrajectoryChecks, Verification};
 
 /// The trajectories of the survivors with a usable result (for pictures).

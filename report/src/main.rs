@@ -5,10 +5,12 @@
 //!                     [--netem SPEC] [--wall-time S] [--no-pictures]
 //! cbba-report sweep --out DIR RUN_DIR...
 //! cbba-report scale --out DIR [--title T] [--svg FILE] RUN_DIR...
+//! cbba-report compare --out DIR [--title T] [LABEL=]RUN_DIR...
 //! cbba-report info --config FILE [--netem SPEC]
 //! cbba-report free-ports N
 //! cbba-report replay DIR [--config FILE] [--out FILE]
 //! cbba-report mcap DIR [--config FILE] [--out FILE] [--rate HZ]
+//! cbba-report live --config FILE (--keys DIR | --insecure) [--listen EP]... [--connect EP]... [--port P]
 //! ```
 //!
 //! Exit codes: 0 the run is ok (or the subcommand succeeded), 1 the mission
@@ -89,6 +91,20 @@ enum Command {
         #[arg(required = true, value_name = "RUN_DIR")]
         runs: Vec<PathBuf>,
     },
+    /// Compare runs of the same worlds with different bids (what
+    /// scripts/compare-bids.sh makes): each RUN_DIR holds a run's
+    /// summary.json, LABEL names its world [default: the mission name].
+    /// Writes <out>/compare.md, <out>/compare.csv and <out>/compare.svg
+    /// (grouped bars) and prints the table. Exit 0 iff every run is ok.
+    Compare {
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Title of the plot.
+        #[arg(long, default_value = "ST-GCS bids vs straight-line bids")]
+        title: String,
+        #[arg(required = true, value_name = "[LABEL=]RUN_DIR")]
+        runs: Vec<String>,
+    },
     /// Validate a scenario and print `mission=<name>`, `agents=<n>`,
     /// `tasks=<m>`, `horizon=<s>` (one per line, for scripts).
     Info {
@@ -125,6 +141,30 @@ enum Command {
         /// Ticks per second of mission time for poses and moving things.
         #[arg(long, value_name = "HZ", default_value_t = viewer::McapSettings::default().rate_hz)]
         rate: f64,
+    },
+    /// Watch a running mission: join its zenoh network as the read-only
+    /// observer and serve the replay page, fed live, on
+    /// http://127.0.0.1:PORT/ until interrupted (docs/replay.md, "Live view").
+    Live {
+        /// The scenario the agents run.
+        #[arg(long, value_name = "FILE")]
+        config: PathBuf,
+        /// The mission's keys folder (`cbba-agent keys`): mTLS with observer.pem.
+        #[arg(long, value_name = "DIR", required_unless_present = "insecure")]
+        keys: Option<PathBuf>,
+        /// Plain TCP, for a mission whose agents run with --insecure.
+        #[arg(long, conflicts_with = "keys")]
+        insecure: bool,
+        /// Zenoh endpoint to listen on (repeatable) [default: none].
+        #[arg(long, value_name = "EP")]
+        listen: Vec<String>,
+        /// Zenoh endpoint to connect to (repeatable) [default: every agent's
+        /// default endpoint, tls/127.0.0.1:(base_port + id)].
+        #[arg(long, value_name = "EP")]
+        connect: Vec<String>,
+        /// HTTP port on 127.0.0.1 (0: any free port).
+        #[arg(long, value_name = "P", default_value_t = 0)]
+        port: u16,
     },
 }
 
@@ -271,6 +311,38 @@ fn run(cli: Cli) -> report::Result<ExitCode> {
                 ExitCode::from(1)
             })
         }
+        Command::Compare { out, title, runs } => {
+            let io = |path: &PathBuf| {
+                let path = path.clone();
+                move |source| ReportError::Io { path, source }
+            };
+            std::fs::create_dir_all(&out).map_err(io(&out))?;
+            let rows: Vec<report::CompareRow> =
+                runs.iter().map(|d| report::read_compare_run(d)).collect();
+            let csv = out.join("compare.csv");
+            std::fs::write(&csv, report::compare_csv(&rows)).map_err(io(&csv))?;
+            let md = out.join("compare.md");
+            std::fs::write(&md, report::compare_markdown(&rows)).map_err(io(&md))?;
+            let svg = out.join("compare.svg");
+            report::plot_compare(&rows, &svg, &title)?;
+            print!("{}", report::render_compare(&rows));
+            println!(
+                "compare: {} {} {}",
+                md.display(),
+                csv.display(),
+                svg.display()
+            );
+            let failed = rows.iter().filter(|r| !r.ok).count();
+            Ok(if failed == 0 {
+                ExitCode::SUCCESS
+            } else {
+                eprintln!(
+                    "cbba-report: compare: {failed} of {} runs failed",
+                    rows.len()
+                );
+                ExitCode::from(1)
+            })
+        }
         Command::Info { config, netem } => {
             let s = scenario::Scenario::load(&config)?;
             if let Some(spec) = netem {
@@ -301,6 +373,33 @@ fn run(cli: Cli) -> report::Result<ExitCode> {
             "replay",
             viewer::replay_dir(&run.dir, run.config.as_deref(), out.as_deref()),
         )),
+        Command::Live {
+            config,
+            keys,
+            insecure: _,
+            listen,
+            connect,
+            port,
+        } => {
+            let opts = viewer::LiveOptions {
+                config,
+                keys,
+                listen,
+                connect,
+                port,
+            };
+            let served = viewer::LiveServer::start(&opts).and_then(|server| {
+                println!("live: {} (Ctrl-C to stop)", server.url());
+                server.run_until_signal()
+            });
+            Ok(match served {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(e) => {
+                    eprintln!("cbba-report: live: {e}");
+                    ExitCode::from(if e.is_usage() { 2 } else { 1 })
+                }
+            })
+        }
         Command::Mcap { run, out, rate } => {
             let settings = viewer::McapSettings { rate_hz: rate };
             Ok(viewer_outcome(

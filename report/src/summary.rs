@@ -27,13 +27,14 @@
 //!   agent's start, legs match the path and the arrivals, and each
 //!   committed arrival equals the arrival its bid was computed with.
 //!
-//! The inter-agent minimum separation is reported (sampled every 10 ms) but
-//! does not decide the outcome: CBBA+ST-GCS does not deconflict agents
-//! from one another, so a close approach is information, not a bug here.
+//! * **Separated**: every pair of survivors at least r_i + r_j +
+//!   `planner.separation_margin` apart at every instant up to the horizon
+//!   ([`crate::check_separation`], exact in continuous time); with
+//!   `planner.deconflict = false` measured and noted, not required.
 
 use crate::check::{check, Findings, Invariants};
 use crate::files::{duplicate_files, mission_hash, read_agent_file, AgentFile};
-use crate::traj::Separation;
+use crate::separation::Separation;
 use crate::verify::{AgentVerification, Verification};
 use cbba_results::{AgentResult, AgentStatus, Counters, TransportKind};
 use scenario::{NetemConfig, Scenario, Topology};
@@ -195,6 +196,12 @@ pub struct Summary {
     pub total_tasks: usize,
     /// Latest task arrival (s).
     pub mission_duration: f64,
+    /// Sum of the survivors' committed leg costs (planner cost units).
+    #[serde(default)]
+    pub total_cost: f64,
+    /// How the agents bid (`planner.bids`); `None` in older files.
+    #[serde(default)]
+    pub bids: Option<scenario::Bids>,
     /// The invariants of the module docs.
     pub agreed: bool,
     pub conflict_free: bool,
@@ -206,8 +213,12 @@ pub struct Summary {
     pub complete: bool,
     /// All committed trajectories together.
     pub verification: Verification,
-    /// Closest approach of two survivors (reported, not judged).
+    /// Closest approach of two survivors: the pair with the smallest
+    /// clearance (`verification.separated` says whether every pair held).
     pub separation: Option<Separation>,
+    /// Every pair of survivors closer than required, worst first.
+    #[serde(default)]
+    pub separation_violations: Vec<Separation>,
     /// Latest `converged_after_s` among survivors (s): the last change of
     /// any agent's state.
     pub convergence_time_s: Option<f64>,
@@ -398,6 +409,10 @@ fn assemble(
         completed: inv.completed,
         total_tasks: scenario.tasks.len(),
         mission_duration: inv.arrival_of.values().copied().fold(0.0, f64::max),
+        total_cost: (alive.iter())
+            .flat_map(|r| r.legs.iter().map(|l| l.cost))
+            .sum(),
+        bids: Some(scenario.planner.bids),
         agreed: team.agreed,
         conflict_free: inv.conflict_free,
         double_assigned: (inv.double_assigned.iter())
@@ -410,6 +425,7 @@ fn assemble(
         ok: found.problems.is_empty(),
         verification: inv.verification,
         separation: inv.separation,
+        separation_violations: inv.separation_violations,
         convergence_time_s: times.convergence,
         agreement_time_s: times.agreement,
         first_bundle_time_s: times.first_bundle,

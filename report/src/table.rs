@@ -313,10 +313,18 @@ fn verdict(o: &mut String, s: &Summary) {
         v.max_speed_seen
     );
     if let Some(sep) = &s.separation {
+        let pairs = s.separation_violations.len();
         let _ = writeln!(
             o,
-            "min inter-agent separation {:.2} m (agents {} and {} at t = {:.2} s; radii sum {:.2} m)",
-            sep.min_distance_m, sep.agents[0], sep.agents[1], sep.time_s, sep.required_m
+            "min inter-agent separation {:.2} m (agents {} and {} at t = {:.2} s; need {:.2} m = radii + margin; clearance {:+.2} m) separated {}{}",
+            sep.min_distance_m,
+            sep.agents[0],
+            sep.agents[1],
+            sep.time_s,
+            sep.required_m,
+            sep.clearance_m,
+            yes(s.verification.separated),
+            if pairs > 0 { format!(" ({pairs} pairs too close)") } else { String::new() }
         );
     }
     for n in &s.notes {

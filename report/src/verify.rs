@@ -33,8 +33,14 @@ pub struct TrajectoryChecks {
     pub rendezvous_ok: bool,
     /// Starts at the agent's start.
     pub start_ok: bool,
-    /// Every committed arrival equals the arrival its bid was computed with.
+    /// Every committed arrival equals the arrival its bid was computed with
+    /// (with `planner.bids = "straight-line"` not required: the bids are
+    /// straight-line estimates and the flown arrivals differ; see
+    /// `max_bid_gap_s`).
     pub bids_match: bool,
+    /// Largest |committed arrival - bid arrival| over the legs (s).
+    #[serde(default)]
+    pub max_bid_gap_s: f64,
     /// The legs match the path and the arrivals and end at known tasks.
     pub legs_consistent: bool,
     /// Smallest obstacle clearance (m); `None` without obstacles.
@@ -54,6 +60,7 @@ impl TrajectoryChecks {
             rendezvous_ok: true,
             start_ok: true,
             bids_match: true,
+            max_bid_gap_s: 0.0,
             legs_consistent: true,
             min_clearance_m: None,
             max_speed_seen: 0.0,
@@ -69,6 +76,7 @@ impl TrajectoryChecks {
         self.rendezvous_ok &= other.rendezvous_ok;
         self.start_ok &= other.start_ok;
         self.bids_match &= other.bids_match;
+        self.max_bid_gap_s = self.max_bid_gap_s.max(other.max_bid_gap_s);
         self.legs_consistent &= other.legs_consistent;
         self.max_speed_seen = self.max_speed_seen.max(other.max_speed_seen);
         if let Some(c) = other.min_clearance_m {
@@ -92,8 +100,20 @@ pub struct AgentVerification {
 /// Verification of all committed trajectories together.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Verification {
-    /// Every verified trajectory is ok.
+    /// Every verified trajectory is ok, and the agents are separated
+    /// (unless `planner.deconflict = false`, which measures separation
+    /// without requiring it).
     pub ok: bool,
+    /// No two present agents closer than r_i + r_j +
+    /// `planner.separation_margin` at any instant up to the horizon
+    /// (`crate::check_separation`); measured whether required or not.
+    #[serde(default = "yes")]
+    pub separated: bool,
+    /// The smallest clearance over every pair and instant: distance minus
+    /// requirement (m), negative when too close; `None` with fewer than
+    /// two agents. `separation` in the summary names the pair.
+    #[serde(default)]
+    pub min_separation_m: Option<f64>,
     /// Over every trajectory, flattened like [`AgentVerification::checks`].
     #[serde(flatten)]
     pub checks: TrajectoryChecks,
@@ -106,6 +126,8 @@ impl Verification {
     pub(crate) fn none_yet() -> Verification {
         Verification {
             ok: true,
+            separated: true,
+            min_separation_m: None,
             checks: TrajectoryChecks::all_pass(),
             trajectories: 0,
         }
@@ -119,12 +141,18 @@ impl Verification {
     }
 }
 
+fn yes() -> bool {
+    true
+}
+
 /// What the result file says of itself, checked before the verifier runs.
 struct FileChecks {
     /// The legs match the path and the arrivals and end at known tasks.
     legs_consistent: bool,
     /// Every committed arrival equals the arrival its bid was computed with.
     bids_match: bool,
+    /// Largest |committed - bid arrival| (s).
+    max_bid_gap_s: f64,
     /// The trajectory starts at the agent's start (or there is no path).
     start_ok: bool,
     /// What failed, in words, in the order found.
@@ -136,6 +164,7 @@ pub fn verify_agent(scenario: &Scenario, r: &AgentResult) -> AgentVerification {
     let mut checks = FileChecks {
         legs_consistent: r.legs.len() == r.path.len(),
         bids_match: true,
+        max_bid_gap_s: 0.0,
         start_ok: true,
         violations: Vec::new(),
     };
@@ -200,7 +229,12 @@ fn check_leg(
             r.arrivals.get(i)
         ));
     }
-    if (leg.arrival - leg.bid_arrival).abs() > TIME_TOL {
+    let gap = (leg.arrival - leg.bid_arrival).abs();
+    checks.max_bid_gap_s = checks.max_bid_gap_s.max(gap);
+    // Straight-line bids are estimates: the flown arrival may differ
+    // (reported, not required; issue 27's baseline).
+    let bids_commit = scenario.planner.bids != scenario::Bids::StraightLine;
+    if gap > TIME_TOL && bids_commit {
         checks.bids_match = false;
         checks.violations.push(format!(
             "leg {i} (`{}`): committed arrival {:.6} s, bid with {:.6} s",
@@ -261,6 +295,7 @@ fn finish(rep: Option<VerifyReport>, checks: FileChecks) -> AgentVerification {
     let FileChecks {
         legs_consistent,
         bids_match,
+        max_bid_gap_s,
         start_ok,
         mut violations,
     } = checks;
@@ -276,6 +311,7 @@ fn finish(rep: Option<VerifyReport>, checks: FileChecks) -> AgentVerification {
             rendezvous_ok: rep.rendezvous_ok,
             start_ok,
             bids_match,
+            max_bid_gap_s,
             legs_consistent,
             min_clearance_m: Some(rep.min_clearance_m).filter(|c| c.is_finite()),
             max_speed_seen: if rep.max_speed_seen.is_finite() {

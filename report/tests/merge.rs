@@ -640,7 +640,7 @@ fn verifier_catches_speeding_a_wrong_start_and_a_bid_mismatch() {
 #[test]
 fn separation_finds_the_closest_approach() {
     use report::Trajectory;
-    // Two agents crossing head-on: closest (0 m) at t = 5.
+    // Two agents crossing head-on, 1 m apart in z: closest at t = 5.
     let a = Trajectory {
         agent: 0,
         start: [0.0, 0.0, 0.0],
@@ -651,10 +651,14 @@ fn separation_finds_the_closest_approach() {
         start: [10.0, 0.0, 1.0],
         curves: vec![vec![[10.0, 0.0, 1.0, 0.0], [0.0, 0.0, 1.0, 10.0]]],
     };
-    let sep = report::min_separation(&[a.clone(), b], &[0.5, 0.5], 0.01).unwrap();
-    assert!((sep.min_distance_m - 1.0).abs() < 1e-3, "{sep:?}");
-    assert!((sep.time_s - 5.0).abs() < 0.02);
-    assert!(sep.ok);
+    let c = report::check_separation(&[a.clone(), b.clone()], &[0.5, 0.5], 0.0, 20.0);
+    let sep = c.closest.clone().unwrap();
+    assert!((sep.min_distance_m - 1.0).abs() < 1e-6, "{sep:?}");
+    assert!((sep.time_s - 5.0).abs() < 1e-6);
+    assert!(sep.ok && c.separated());
+    // With the margin the same crossing is too close.
+    let c = report::check_separation(&[a.clone(), b], &[0.5, 0.5], 0.5, 20.0);
+    assert!(!c.separated() && c.violations.len() == 1, "{c:?}");
     // Hovering after the end, waiting before the start.
     assert_eq!(a.position_at(20.0), [10.0, 0.0, 0.0]);
     assert_eq!(a.position_at(-1.0), [0.0, 0.0, 0.0]);
@@ -665,8 +669,12 @@ fn separation_finds_the_closest_approach() {
         start: [5.0, 0.2, 0.0],
         curves: vec![],
     };
-    let sep = report::min_separation(&[a, still], &[0.5, 0.5], 0.01).unwrap();
-    assert!(!sep.ok && sep.min_distance_m < 1.0);
+    let c = report::check_separation(&[a, still], &[0.5, 0.5], 0.0, 20.0);
+    let sep = c.closest.unwrap();
+    assert!(
+        !sep.ok && (sep.min_distance_m - 0.2).abs() < 1e-6,
+        "{sep:?}"
+    );
 }
 
 #[test]
@@ -1226,4 +1234,105 @@ fn a_second_process_with_an_agents_id_is_flagged() {
         .problems
         .iter()
         .any(|p| p.contains("status duplicate_id")));
+}
+
+/// Two agents flying head-on along y = 150, 1 m apart in z: their straight
+/// legs cross at x = 100 at the same instant (1 m apart, 1.5 m needed with
+/// radii 0.5 and the default 0.5 m margin). `planner` is appended as is.
+fn crossing(planner: &str) -> (Scenario, Vec<AgentResult>) {
+    let toml = testkit::ScenarioToml::new("crossing", 60.0)
+        .world([0.0; 3], [200.0, 200.0, 50.0])
+        .agent_defaults(10.0, 3, 0.5)
+        .agent("west", [10.0, 150.0, 10.0])
+        .agent("east", [190.0, 150.0, 11.0])
+        .task("TE", [180.0, 150.0, 10.0], 100.0)
+        .task("TW", [20.0, 150.0, 11.0], 100.0)
+        .section(planner)
+        .to_string();
+    let s = Scenario::from_toml(&toml, "crossing.toml").expect("crossing scenario");
+    let w = [Some(0), Some(1)];
+    let rs = vec![result(&s, 0, &["TE"], &w), result(&s, 1, &["TW"], &w)];
+    (s, rs)
+}
+
+#[test]
+fn agents_too_close_fail_the_mission_naming_pair_time_and_distance() {
+    let (s, rs) = crossing("");
+    let sum = summarize(&s, &loaded(rs), &RunInfo::default());
+    assert!(!sum.ok && !sum.verification.ok && !sum.verification.separated);
+    // Verified otherwise: only separation fails.
+    assert!(sum
+        .agents
+        .iter()
+        .all(|a| a.verification.as_ref().unwrap().ok));
+    let reason = sum.reason().unwrap();
+    assert!(
+        reason.starts_with(
+            "separation: agents 0 (west) and 1 (east) 1.00 m apart at t = 11.25 s, need 1.50 m"
+        ),
+        "{reason}"
+    );
+    let m = sum.verification.min_separation_m.unwrap();
+    assert!((m + 0.5).abs() < 1e-4, "{m}");
+    assert_eq!(sum.separation_violations.len(), 1);
+    let table = report::render_table(&sum);
+    assert!(table.contains("separated NO"), "{table}");
+    assert!(table.contains("RESULT: FAILED: separation: agents 0 (west) and 1 (east)"));
+    let v = serde_json::to_value(&sum).unwrap();
+    assert_eq!(v["verification"]["separated"], false);
+    assert!(v["verification"]["min_separation_m"].is_f64());
+    // Raised 1.1 m apart in z and with no margin, the same crossing is fine.
+    let (s, mut rs) = crossing("[planner]\nseparation_margin = 0.0\n");
+    for p in rs[1].legs[0].control_points[0].iter_mut() {
+        p[2] += 0.1;
+    }
+    let ok = report::check(&s, &rs.iter().collect::<Vec<_>>(), &Default::default());
+    let sep = ok.separation.as_ref().unwrap();
+    assert!(
+        ok.verification.separated && (sep.clearance_m - 0.1).abs() < 1e-6,
+        "{sep:?}"
+    );
+}
+
+#[test]
+fn without_deconfliction_separation_is_measured_not_required() {
+    let (s, rs) = crossing("[planner]\ndeconflict = false\n");
+    let sum = summarize(&s, &loaded(rs), &RunInfo::default());
+    assert!(sum.ok, "{:?}", sum.problems);
+    assert!(sum.verification.ok && !sum.verification.separated);
+    let note = sum
+        .notes
+        .iter()
+        .find(|n| n.starts_with("not deconflicted"))
+        .unwrap();
+    assert!(
+        note.contains(
+            "(planner.deconflict = false): closest pair agents 0 (west) and 1 (east) 1.00 m apart"
+        ),
+        "{note}"
+    );
+}
+
+#[test]
+fn straight_line_bids_need_not_equal_commits() {
+    // The flown arrival differs from the bid's: a failure with ST-GCS bids,
+    // a note with straight-line bids.
+    let (s, mut rs) = crossing("[planner]\ndeconflict = false\n");
+    rs[0].legs[0].bid_arrival -= 0.75;
+    let sum = summarize(&s, &loaded(rs.clone()), &RunInfo::default());
+    assert!(!sum.ok && !sum.verification.checks.bids_match);
+    let (s, _) = crossing("[planner]\ndeconflict = false\nbids = \"straight-line\"\n");
+    for r in &mut rs {
+        r.mission_hash = format!("{:016x}", s.mission_hash());
+    }
+    let sum = summarize(&s, &loaded(rs), &RunInfo::default());
+    assert!(sum.ok, "{:?}", sum.problems);
+    assert!(sum.verification.checks.bids_match);
+    assert!((sum.verification.checks.max_bid_gap_s - 0.75).abs() < 1e-9);
+    assert!(sum
+        .notes
+        .iter()
+        .any(|n| n.starts_with("straight-line bids: flown arrivals differ")));
+    assert_eq!(sum.bids, Some(scenario::Bids::StraightLine));
+    assert!(sum.total_cost > 0.0);
 }

@@ -292,6 +292,9 @@ pub enum DeclineReason {
     NoFeasibleInsertion,
     /// No insertion adds to its score (some may be feasible).
     NoPositiveScore,
+    /// Feasible alone, but every insertion is blocked by a higher-priority
+    /// agent's trajectory (deconfliction).
+    Reserved,
 }
 
 /// The link an agent ran over (issue 13).

@@ -296,6 +296,17 @@ pub struct PlannerSection {
     /// which keeps CBBA convergent for travel-time scores. Default true.
     #[serde(default = "default_true")]
     pub bid_warping: bool,
+    /// Plan around the other agents' committed trajectories (docs/deconfliction.md).
+    /// Default true; false only for experiments (the price of safety), and
+    /// then the report does not require separation.
+    #[serde(default = "default_true")]
+    pub deconflict: bool,
+    /// Extra clearance between two agents' centres beyond the sum of their
+    /// radii (m): two agents i, j stay r_i + r_j + margin apart at every
+    /// instant. Default 0.5 m (position error and downwash of a small
+    /// multirotor).
+    #[serde(default = "default_separation_margin")]
+    pub separation_margin: f64,
 }
 
 fn default_order() -> u32 {
@@ -313,6 +324,9 @@ fn default_rounding_trials() -> u32 {
 fn default_true() -> bool {
     true
 }
+fn default_separation_margin() -> f64 {
+    0.5
+}
 
 impl Default for PlannerSection {
     fn default() -> Self {
@@ -324,6 +338,8 @@ impl Default for PlannerSection {
             rounding_paths: default_rounding_paths(),
             rounding_trials: default_rounding_trials(),
             bid_warping: true,
+            deconflict: true,
+            separation_margin: default_separation_margin(),
         }
     }
 }

@@ -29,6 +29,9 @@ pub(crate) fn resolve(raw: ScenarioFile, file: PathBuf) -> R<Scenario> {
     let agents = c.agents(&agent_defaults, agents, &world)?;
     c.tasks(&mut tasks, &world, horizon, min_radius(&agents))?;
     c.planner(&planner, horizon)?;
+    if planner.deconflict {
+        c.separated_starts(&agents, planner.separation_margin)?;
+    }
     c.comms(&comms, agents.len())?;
     if let Some(n) = &netem {
         c.netem(n, agents.len())?;
@@ -255,6 +258,7 @@ impl Check {
         }
         self.at_least_one("planner.rounding_paths", planner.rounding_paths.into())?;
         self.at_least_one("planner.rounding_trials", planner.rounding_trials.into())?;
+        self.non_negative("planner.separation_margin", planner.separation_margin)?;
         if planner.min_dt * planner.order as f64 > horizon {
             return self.fail(
                 "planner.min_dt",
@@ -263,6 +267,31 @@ impl Check {
                     planner.min_dt, planner.order
                 ),
             );
+        }
+        Ok(())
+    }
+
+    /// With deconfliction, two agents waiting at their starts must already
+    /// be `r_i + r_j + margin` apart: no plan can separate them at t = 0.
+    fn separated_starts(&self, agents: &[Agent], margin: f64) -> R {
+        for (i, a) in agents.iter().enumerate() {
+            for b in &agents[i + 1..] {
+                let d = (0..3)
+                    .map(|k| (a.start[k] - b.start[k]).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                let need = a.radius + b.radius + margin;
+                if d < need {
+                    return self.fail(
+                        format!("agents \"{}\".start", b.name),
+                        format!(
+                            "{:?} is {d:.3} m from agent \"{}\"'s start {:?}; deconfliction needs \
+                             r + r + planner.separation_margin = {need:.3} m at t = 0",
+                            b.start, a.name, a.start
+                        ),
+                    );
+                }
+            }
         }
         Ok(())
     }

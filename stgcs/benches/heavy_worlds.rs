@@ -15,8 +15,16 @@
 //! problem solved again for the solver's counts). `--reference` adds
 //! configs/city-20x60.toml to the worlds, for a same-run comparison.
 //!
+//! `--swarm` adds `heavy-m4-s26` with 50, 100 and 200 short-lived small
+//! boxes (`swarm`, seeded), to the tables but not the plot.
+//!
+//! `--whole-presence` builds every graph with the splitting before issue
+//! 26 (the better of `FacetOrder::TimeThenLargest` and
+//! `TimeAltitudeLargest`; its build ms is then one of the two builds),
+//! for an A/B in one binary.
+//!
 //! `cargo bench -p stgcs --bench heavy_worlds -- [--legs N] [--reference]
-//! [--out DIR] [/abs/WORLD.toml ...]`; DIR defaults to docs/images.
+//! [--swarm] [--whole-presence] [--out DIR] [/abs/WORLD.toml ...]`; DIR defaults to docs/images.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -27,8 +35,8 @@ use plotters::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use stgcs::{
-    gcs_solve, Departure, GcsSettings, LegSolve, PlanStatus, Planner, PlannerSettings, Target,
-    WorldGraph,
+    gcs_solve, Departure, FacetOrder, GcsSettings, LegSolve, PlanStatus, Planner, PlannerSettings,
+    Target, WorldGraph,
 };
 
 /// The worlds of `benches/worlds/`, growth series first.
@@ -83,15 +91,76 @@ fn sorted(mut v: Vec<f64>) -> Vec<f64> {
     v
 }
 
-/// The graphs of every agent radius of `sc`, built once each.
-fn build_graphs(sc: &scenario::Scenario) -> Vec<(f64, Arc<WorldGraph>)> {
+/// Short-lived small boxes added by `--swarm` (other agents' trajectories
+/// as reservations, the next issue's case).
+const SWARM: [usize; 3] = [50, 100, 200];
+
+/// `base` with `k` extra moving boxes, seeded: 2-4 m cubes-ish, each
+/// present for 2-6 s somewhere in the horizon, flying level at 5-12 m/s in
+/// a random direction through the agents' band (12-30 m), clipped to the
+/// world by their start point. Named `swarm-K-s<seed>`.
+fn swarm(base: &scenario::Scenario, k: usize) -> scenario::Scenario {
+    let mut sc = base.clone();
+    let mut rng = ChaCha8Rng::seed_from_u64(LEG_SEED + k as u64);
+    let (lo, hi) = (sc.world.min, sc.world.max);
+    let horizon = sc.mission.horizon;
+    for i in 0..k {
+        let size: [f64; 3] = std::array::from_fn(|_| rng.gen_range(2.0..4.0));
+        let life = rng.gen_range(2.0..6.0);
+        let start = rng.gen_range(0.0..horizon - life);
+        let speed = rng.gen_range(5.0..12.0);
+        let dir = rng.gen_range(0.0..std::f64::consts::TAU);
+        let v = [speed * dir.cos(), speed * dir.sin(), 0.0];
+        // Where the box is at `start`: far enough from the walls that it
+        // stays inside for its life.
+        let reach = speed * life + 4.0;
+        let at: [f64; 3] = [
+            rng.gen_range(lo[0] + reach..hi[0] - reach),
+            rng.gen_range(lo[1] + reach..hi[1] - reach),
+            rng.gen_range(12.0..30.0 - size[2]),
+        ];
+        // min/max are the box at t = 0: back-project the start position.
+        let min: [f64; 3] = std::array::from_fn(|d| at[d] - v[d] * start);
+        let max: [f64; 3] = std::array::from_fn(|d| min[d] + size[d]);
+        sc.world.moving_obstacles.push(scenario::MovingObstacle {
+            name: format!("swarm-{i}"),
+            min,
+            max,
+            velocity: v,
+            start,
+            end: Some(start + life),
+        });
+    }
+    sc.mission.name = format!("swarm-{k}-s{}", sc.mission.seed);
+    sc
+}
+
+/// The graphs of every agent radius of `sc`, built once each. `whole`:
+/// the splitting before issue 26 instead (whole-presence facet
+/// splitting, of its two facet orders the one with fewer sets).
+fn build_graphs(sc: &scenario::Scenario, whole: bool) -> Vec<(f64, Arc<WorldGraph>)> {
     let mut radii: Vec<f64> = sc.agents.iter().map(|a| a.radius).collect();
     radii.sort_by(f64::total_cmp);
     radii.dedup();
-    radii
-        .into_iter()
-        .map(|r| (r, Arc::new(WorldGraph::build(sc, r).expect("world graph"))))
-        .collect()
+    let build = |r: f64| -> WorldGraph {
+        if !whole {
+            return WorldGraph::build(sc, r).expect("world graph");
+        }
+        let t = Instant::now();
+        let a = WorldGraph::build_with(sc, r, FacetOrder::TimeThenLargest).expect("world graph");
+        let b =
+            WorldGraph::build_with(sc, r, FacetOrder::TimeAltitudeLargest).expect("world graph");
+        println!(
+            "(whole-presence pair built in {:.0} ms)",
+            t.elapsed().as_secs_f64() * 1e3
+        );
+        if b.num_sets() < a.num_sets() {
+            b
+        } else {
+            a
+        }
+    };
+    radii.into_iter().map(|r| (r, Arc::new(build(r)))).collect()
 }
 
 /// `n` legs from agents' starts at t = 0 to tasks, pairs drawn from `LEG_SEED`.
@@ -151,11 +220,22 @@ fn main() {
     let mut leg_csv =
         String::from("world,moving,leg,ms,status,sets,edges,caps,relaxation_ms,rounding_ms\n");
     let mut slowest: Option<(String, Leg)> = None;
-    for path in &worlds {
-        let sc = scenario::Scenario::load(path).expect("scenario");
+    let whole = argv.iter().any(|a| a == "--whole-presence");
+    let mut scenarios: Vec<scenario::Scenario> = worlds
+        .iter()
+        .map(|p| scenario::Scenario::load(p).expect("scenario"))
+        .collect();
+    if argv.iter().any(|a| a == "--swarm") {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/worlds");
+        let base = scenario::Scenario::load(dir.join("heavy-m4-s26.toml")).expect("scenario");
+        for k in SWARM {
+            scenarios.push(swarm(&base, k));
+        }
+    }
+    for sc in &scenarios {
         let name = sc.mission.name.clone();
         let moving = sc.world.moving_obstacles.len();
-        let graphs = build_graphs(&sc);
+        let graphs = build_graphs(sc, whole);
         for (r, g) in &graphs {
             let row = GraphRow {
                 world: name.clone(),
@@ -176,7 +256,7 @@ fn main() {
         if n_legs == 0 {
             continue;
         }
-        let legs = plan_legs(&sc, &graphs, n_legs);
+        let legs = plan_legs(sc, &graphs, n_legs);
         summarise_legs(&name, moving, &legs, &mut leg_table);
         for l in &legs {
             let p = &l.solve.plan;

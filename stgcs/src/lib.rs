@@ -41,11 +41,15 @@
 //! - Pieces and contacts with a Chebyshev radius below 0.1 mm are dropped
 //!   ([`WorldGraph`] is exact up to them; the property tests skip points
 //!   within 1 mm of a boundary).
-//! - Facet splitting takes time facets first, then either the largest
-//!   piece or vertical (z) facets before it: both are built and the one
-//!   with fewer sets is kept ([`FacetOrder`]). Always z second cut every
-//!   box an obstacle's sweep touched into layers, and the next obstacle
-//!   cut every layer.
+//! - Facet splitting is windowed ([`FacetOrder::Fewest`], issue 26): an
+//!   obstacle splits only the sets its box really meets, first along the
+//!   planes of its 4D bounding box (sweep over its lifetime), then by its
+//!   slanted facets (first, when it only passes through the set), and
+//!   pieces of one static box with a convex union are merged again.
+//!   Built with and without vertical (z) facets first, the one with fewer
+//!   sets is kept. Always z second cut every box an obstacle's sweep
+//!   touched into layers, and the next obstacle cut every layer; whole-
+//!   presence splitting cut every box along an obstacle's whole sweep.
 //! - Every set keeps its tight bounding box as axis rows (implied, but the
 //!   solver turns them into variable bounds); other redundant rows are
 //!   removed by LP.

@@ -169,11 +169,11 @@ fn bad_radius_is_an_error() {
     assert!(WorldGraph::build(&sc, 1000.0).is_err());
 }
 
-/// Both facet-splitting rules cover the free space exactly, and the
-/// default keeps the one with fewer sets (random worlds, where either can
-/// win).
+/// Every facet-splitting rule covers the free space exactly: the two
+/// whole-presence rules and the default (windowed splitting, merged
+/// pieces), on random worlds where either of the old two can win.
 #[test]
-fn both_splitting_rules_are_exact_and_the_default_has_fewer_sets() {
+fn every_splitting_rule_is_exact() {
     use stgcs::FacetOrder;
     let (mut z_won, mut largest_won) = (0, 0);
     for seed in 0..6 {
@@ -187,7 +187,7 @@ fn both_splitting_rules_are_exact_and_the_default_has_fewer_sets() {
         check_exact_in(&sc, &a, 1_000, 200 + seed);
         check_exact_in(&sc, &z, 1_000, 300 + seed);
         let d = WorldGraph::build(&sc, r).expect("graph");
-        assert_eq!(d.num_sets(), a.num_sets().min(z.num_sets()), "seed {seed}");
+        check_exact_in(&sc, &d, 1_000, 400 + seed);
         z_won += (z.num_sets() < a.num_sets()) as usize;
         largest_won += (a.num_sets() < z.num_sets()) as usize;
     }

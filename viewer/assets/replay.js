@@ -2,9 +2,12 @@
 // a timeline, details on hover and click, and the auction on the wall clock.
 // Data: the JSON of viewer::Replay in #replay-data. Scenario coordinates are
 // used as they are, z up. Tests drive the page through window.replay.
+// With #live-config set (cbba-report live) it is the live view: the server's
+// event stream brings the agents' states, liveliness and plans (window.live).
 
 const THREE = await loadThree();
 const data = JSON.parse(document.getElementById("replay-data").textContent);
+const live = JSON.parse(document.getElementById("live-config")?.textContent || "null");
 
 // three's module build imports its core by a relative path, which a blob URL
 // cannot resolve: import the core first and point that import at it.
@@ -58,7 +61,9 @@ class Track {
   samples(perCurve) {
     const pts = [[...this.start, 0]];
     for (const c of this.curves) {
-      for (let k = 0; k < perCurve; k++) pts.push(bezier(c, k / (perCurve - 1)));
+      // A segment (degree 1, the live view's polylines) needs its ends only.
+      const n = c.length === 2 ? 2 : perCurve;
+      for (let k = 0; k < n; k++) pts.push(bezier(c, k / (n - 1)));
     }
     return pts;
   }
@@ -164,7 +169,6 @@ const disc = (() => {
   return tex;
 })();
 const agents = data.agents.map((a) => {
-  const track = new Track(a.start, a.run ? a.run.legs : []);
   const marker = new THREE.Sprite(new THREE.SpriteMaterial({
     map: disc, color: a.colour, sizeAttenuation: false, depthTest: false, transparent: true,
   }));
@@ -172,8 +176,20 @@ const agents = data.agents.map((a) => {
   marker.userData.pick = { kind: "agent", item: a };
   scene.add(marker);
   pickable.push(marker);
-  const pts = track.samples(24);
-  const times = pts.map((p) => p[3]);
+  const g = { a, marker, track: null, trail: null, ahead: null, times: [0], hasPath: false, pos: a.start.slice() };
+  setPath(g, a.run ? a.run.legs : []);
+  return g;
+});
+// (Re)builds an agent's trajectory and its two lines from its legs (the
+// live view calls it again when the agent's committed plan arrives).
+function setPath(g, legs) {
+  for (const l of [g.trail, g.ahead]) {
+    if (l) { scene.remove(l); l.geometry.dispose(); l.material.dispose(); }
+  }
+  g.track = new Track(g.a.start, legs);
+  g.hasPath = g.track.curves.length > 0;
+  const pts = g.track.samples(24);
+  g.times = pts.map((p) => p[3]);
   const position = new THREE.Float32BufferAttribute(pts.flatMap((p) => p.slice(0, 3)), 3);
   const line = (mat) => {
     const geo = new THREE.BufferGeometry();
@@ -182,20 +198,21 @@ const agents = data.agents.map((a) => {
     scene.add(l);
     return l;
   };
-  const trail = line(new THREE.LineBasicMaterial({ color: a.colour }));
-  const ahead = line(new THREE.LineDashedMaterial({
-    color: a.colour, dashSize: diag / 150, gapSize: diag / 200, transparent: true, opacity: 0.8,
+  g.trail = line(new THREE.LineBasicMaterial({ color: g.a.colour }));
+  g.ahead = line(new THREE.LineDashedMaterial({
+    color: g.a.colour, dashSize: diag / 150, gapSize: diag / 200, transparent: true, opacity: 0.8,
   }));
-  ahead.computeLineDistances();
-  return { a, track, marker, trail, ahead, times, pos: a.start.slice() };
-});
+  g.ahead.computeLineDistances();
+}
 
 // Tasks: coloured by winner (black: nobody), wireframe while pending, solid
-// once its winner has arrived.
+// once its winner has arrived. In the live view: solid and unlit in the
+// colour of the current winner (the auction runs; nothing is served yet).
 const taskR = diag / 70;
+const winnerColour = (w) => w == null ? "#000000" : data.agents[w].colour;
 const tasks = data.tasks.map((t) => {
-  const colour = t.winner == null ? "#000000" : data.agents[t.winner].colour;
-  const mat = new THREE.MeshLambertMaterial({ color: colour });
+  const colour = winnerColour(t.winner);
+  const mat = live ? new THREE.MeshBasicMaterial({ color: colour }) : new THREE.MeshLambertMaterial({ color: colour });
   const mesh = new THREE.Mesh(new THREE.OctahedronGeometry(taskR), mat);
   mesh.userData.pick = { kind: "task", item: t };
   scene.add(mesh);
@@ -279,7 +296,7 @@ function update(t) {
     const k = lastAtOrBefore(g.times, now);
     g.trail.geometry.setDrawRange(0, k + 1);
     g.ahead.geometry.setDrawRange(k, g.times.length - k);
-    g.ahead.visible = g.a.run != null && now < g.times[g.times.length - 1];
+    g.ahead.visible = g.hasPath && now < g.times[g.times.length - 1];
   }
   for (const m of movers) {
     const live = now >= m.o.start && now <= (m.o.end ?? Infinity);
@@ -291,10 +308,11 @@ function update(t) {
     k.mesh.position.set(...taskAt(k.t, now));
     const done = k.t.served_at != null && now >= k.t.served_at;
     served += done;
-    k.mat.wireframe = !done;
+    k.mat.wireframe = !done && !live;
   }
-  document.getElementById("clock").textContent =
-    `t = ${now.toFixed(1)} s of ${data.duration.toFixed(1)} s · ${served}/${tasks.length} served`;
+  document.getElementById("clock").textContent = live
+    ? `t = ${now.toFixed(1)} s of ${data.duration.toFixed(1)} s (horizon)`
+    : `t = ${now.toFixed(1)} s of ${data.duration.toFixed(1)} s · ${served}/${tasks.length} served`;
   document.getElementById("scrub").value = now;
   if (selected) showDetails(selected);
 }
@@ -366,6 +384,7 @@ function agentDetails(a) {
   h += row("now", `${fmtPos(g.pos)} at t = ${now.toFixed(1)} s`);
   h += row("limits", `${a.max_speed} m/s · capacity ${a.capacity} · radius ${a.radius} m`);
   const r = a.run;
+  if (!r && live) return h + liveAgentDetails(a.id) + "</table>";
   if (!r) {
     h += row("result", `<span class="bad">no result file${a.killed_at_s != null ? `: killed ${num(a.killed_at_s)} s after launch` : ""}</span>`);
     return h + "</table>";
@@ -392,6 +411,7 @@ function obstacleDetails(o) {
   return `<table>${row("moving obstacle", esc(o.name))}${row("velocity", fmtPos(o.velocity) + " m/s")}${row("present", `${num(o.start)} – ${num(o.end)} s`)}</table>`;
 }
 function taskDetails(t) {
+  if (live) return liveTaskDetails(t);
   const served = t.served_at != null && now >= t.served_at;
   let h = `<table>${row("task", esc(t.name))}`;
   h += row("where now", fmtPos(taskAt(t, now)) + (t.velocity.some((v) => v !== 0) ? ` moving ${fmtPos(t.velocity)} m/s` : ""));
@@ -410,6 +430,7 @@ function taskDetails(t) {
 // ---------------------------------------------------------------- panels
 
 function header() {
+  if (live) return liveHeader();
   const runs = data.agents.filter((a) => a.run);
   document.getElementById("mission").textContent = data.mission;
   document.getElementById("summary").textContent =
@@ -461,11 +482,136 @@ function auctionChart() {
   document.getElementById("auction-chart").innerHTML = s + "</svg>";
 }
 
+// ---------------------------------------------------------------- live
+
+// The live view (cbba-report live, docs/replay.md): the server's /events
+// stream sends a snapshot first, then an "agent" event per state message or
+// liveliness change of an agent and a "plan" event per committed plan, each
+// with the totals and every task's current winner (the server decides it).
+const liveState = {
+  connected: false, events: 0, messages: 0, rejected: 0, agreed: false,
+  winners: data.tasks.map(() => null),
+  agents: data.agents.map((a) => ({ id: a.id, alive: null, messages: 0, state: null })),
+  plans: data.agents.map(() => null),
+};
+function applyTotals(u) {
+  liveState.messages = u.messages;
+  liveState.rejected = u.rejected;
+  liveState.agreed = u.agreed;
+  liveState.winners = u.winners;
+  liveState.events++;
+}
+function applyPlan(id, plan) {
+  liveState.plans[id] = plan;
+  setPath(agents[id], plan ? [{ control_points: plan.curves }] : []);
+}
+function connectLive() {
+  const es = new EventSource(live.events);
+  // EventSource reconnects by itself; the next snapshot replaces everything.
+  es.addEventListener("open", () => { liveState.connected = true; refreshLive(); });
+  es.addEventListener("error", () => { liveState.connected = false; refreshLive(); });
+  es.addEventListener("snapshot", (e) => {
+    const s = JSON.parse(e.data);
+    applyTotals(s);
+    liveState.agents = s.agents;
+    s.plans.forEach((plan, id) => { if (plan) applyPlan(id, plan); });
+    refreshLive();
+  });
+  es.addEventListener("agent", (e) => {
+    const u = JSON.parse(e.data);
+    applyTotals(u);
+    liveState.agents[u.id] = u.agent;
+    refreshLive();
+  });
+  es.addEventListener("plan", (e) => {
+    const u = JSON.parse(e.data);
+    applyTotals(u);
+    applyPlan(u.id, u.plan);
+    refreshLive();
+  });
+}
+
+// Many events may come per frame: the page redraws once per frame.
+let livePending = false;
+function refreshLive() {
+  if (livePending) return;
+  livePending = true;
+  requestAnimationFrame(() => { livePending = false; showLive(); });
+}
+function liveStatus() {
+  const alive = liveState.agents.filter((a) => a.alive).length;
+  const heard = liveState.agents.filter((a) => a.state).length;
+  return `live: ${heard} agents, ${liveState.messages} messages, ${liveState.agreed ? "agreed" : "not yet agreed"}` +
+    ` · ${alive}/${data.agents.length} alive · ${liveState.plans.filter((p) => p).length} plans` +
+    (liveState.connected ? "" : " · disconnected, retrying");
+}
+function showLive() {
+  tasks.forEach((k, j) => k.mat.color.set(winnerColour(liveState.winners[j])));
+  const st = document.getElementById("live-status");
+  st.hidden = false;
+  st.textContent = liveStatus();
+  st.className = liveState.agreed ? "ok" : "";
+  const name = (id) => esc(data.agents[id].name);
+  const taskNames = (js) => js.map((j) => esc(data.tasks[j].name)).join(", ") || "–";
+  let h = "<table><tr><th>agent</th><th>alive</th><th>msgs</th><th>state</th><th>bundle</th><th>plan</th></tr>";
+  liveState.agents.forEach((a, id) => {
+    const s = a.state;
+    const phase = !s ? "unheard" : s.done ? "done" : s.bidding ? "bidding" : s.converged ? "converged" : "merging";
+    h += `<tr><td>${swatch(data.agents[id].colour)}${name(id)}</td><td>${a.alive == null ? "?" : a.alive ? "yes" : "gone"}</td>` +
+      `<td>${a.messages}</td><td>${phase}</td><td>${s ? taskNames(s.bundle) : "–"}</td>` +
+      `<td>${liveState.plans[id] ? "yes" : "–"}</td></tr>`;
+  });
+  document.getElementById("auction-chart").innerHTML = h + "</table>";
+  update(now);
+  draw();
+}
+function liveHeader() {
+  document.getElementById("mission").textContent = data.mission;
+  document.getElementById("summary").textContent =
+    ` · ${data.agents.length} agents · ${data.tasks.length} tasks · horizon ${data.horizon} s`;
+  document.getElementById("legend").innerHTML = "<h2>legend</h2>" +
+    [["#a0a0a0", "building"], ["#dc3232", "no-fly zone"], ["#ff8c00", "moving obstacle"], ["#000000", "task nobody holds"]]
+      .map(([c, n]) => `<span>${swatch(c)}${n}</span>`).join(" ") +
+    '<p class="note">Live: agents are discs at their start until their committed plan arrives, then along it ' +
+    "(the timeline scrubs the plans). Tasks are octahedra in the colour of the agent that holds them now " +
+    "(the highest of the agents' own claims).</p>";
+  const auction = document.getElementById("auction");
+  auction.querySelector("h2").textContent = "auction (live)";
+  auction.querySelector(".note").textContent = "Each agent's latest state message as the observer heard it: " +
+    "its liveliness token, messages received from it, its phase, the tasks it holds and its committed plan.";
+  document.getElementById("live-status").hidden = false;
+  document.getElementById("live-status").textContent = liveStatus();
+}
+function liveAgentDetails(id) {
+  const a = liveState.agents[id], s = a.state;
+  let h = row("alive", a.alive == null ? "no token seen" : a.alive ? "yes" : "token gone");
+  h += row("messages", `${a.messages} received`);
+  if (!s) return h + row("state", "not heard yet");
+  h += row("state", `${s.bidding ? "bidding" : "bid"} · ${s.converged ? "converged" : "not converged"}${s.done ? " · done" : ""} · counter ${s.counter} · digest ${esc(s.digest)}`);
+  h += row("holds", esc(s.bundle.map((j) => data.tasks[j].name).join(", ") || "nothing"));
+  const plan = liveState.plans[id];
+  const end = plan && plan.curves.length ? plan.curves[plan.curves.length - 1][1][3] : null;
+  h += row("plan", plan ? `${plan.curves.length} segments${end != null ? ` to t = ${num(end)} s` : ""} (from ${agentName(plan.via)}'s book)` : "not heard yet");
+  return h;
+}
+function liveTaskDetails(t) {
+  const j = data.tasks.indexOf(t);
+  let h = `<table>${row("task", esc(t.name))}`;
+  h += row("where now", fmtPos(taskAt(t, now)));
+  h += row("window", `${num(t.window[0])} – ${num(t.window[1])} s · reward ${t.reward} · service ${t.duration} s`);
+  h += row("held by", agentName(liveState.winners[j]));
+  h += "</table><table><tr><th>agent</th><th>its view now: winner</th><th>bid</th></tr>";
+  liveState.agents.forEach((a, id) => {
+    if (a.state) h += `<tr><td>${agentName(id)}</td><td>${agentName(a.state.winners[j])}</td><td>${num(a.state.bids[j], 2)}</td></tr>`;
+  });
+  return h + "</table>";
+}
+
 // ---------------------------------------------------------------- start
 
 function start() {
   header();
-  auctionChart();
+  if (live) connectLive(); else auctionChart();
   const scrub = document.getElementById("scrub");
   scrub.max = data.duration;
   scrub.addEventListener("input", () => { setPlaying(false); update(Number(scrub.value)); draw(); });
@@ -496,15 +642,47 @@ window.replay = {
   agents: data.agents.map((a) => ({ id: a.id, name: a.name, colour: a.colour, hasRun: a.run != null })),
   get time() { return now; },
   setTime(t) { setPlaying(false); update(t); draw(); return now; },
-  project(id) {
-    const v = agents[id].marker.position.clone().project(camera);
-    if (v.z > 1) return null;
-    const r = renderer.domElement.getBoundingClientRect();
-    return [r.left + ((v.x + 1) / 2) * r.width, r.top + ((1 - v.y) / 2) * r.height];
-  },
+  project: (id) => projectPoint(agents[id].marker.position),
   // Resolves after the browser has shown two more frames.
   frame: () => new Promise((res) => requestAnimationFrame(() => requestAnimationFrame(res))),
 };
+
+// The live view's test interface: what the stream brought, and where the
+// page draws agents and tasks.
+if (live) {
+  window.live = {
+    get ready() { return window.replay.ready; },
+    get connected() { return liveState.connected; },
+    get events() { return liveState.events; },
+    get messages() { return liveState.messages; },
+    get rejected() { return liveState.rejected; },
+    get agreed() { return liveState.agreed; },
+    get winners() { return liveState.winners.slice(); },
+    get status() { return document.getElementById("live-status").textContent; },
+    get agents() {
+      return liveState.agents.map((a, id) => ({
+        id, name: data.agents[id].name, colour: data.agents[id].colour, alive: a.alive, messages: a.messages,
+        bidding: a.state ? a.state.bidding : null, bundle: a.state ? a.state.bundle : [],
+        hasPlan: liveState.plans[id] != null,
+      }));
+    },
+    get time() { return now; },
+    setTime: (t) => window.replay.setTime(t),
+    position: (id) => agents[id].pos.slice(),
+    project: (id) => projectPoint(agents[id].marker.position),
+    projectTask: (j) => projectPoint(tasks[j].mesh.position),
+    taskColour: (j) => "#" + tasks[j].mat.color.getHexString(),
+    frame: () => window.replay.frame(),
+  };
+}
+
+// Viewport CSS pixels of a scene point (null when behind the camera).
+function projectPoint(p) {
+  const v = p.clone().project(camera);
+  if (v.z > 1) return null;
+  const r = renderer.domElement.getBoundingClientRect();
+  return [r.left + ((v.x + 1) / 2) * r.width, r.top + ((1 - v.y) / 2) * r.height];
+}
 
 try {
   start();

@@ -1,5 +1,5 @@
 //! The crate's error type: input the replay or the MCAP export cannot be
-//! made from.
+//! made from, and the live view's network failures.
 
 use std::path::PathBuf;
 
@@ -22,6 +22,10 @@ pub enum ViewerError {
     /// Nothing to replay, or no way to tell which scenario the run used.
     #[error("{0}")]
     Usage(String),
+    /// The live view's network side: the zenoh session, the HTTP port
+    /// (not the user's input, exit 1).
+    #[error("{0}")]
+    Network(String),
     /// The MCAP writer refused a record (not the user's input).
     #[error("{}: {source}", path.display())]
     Mcap {
@@ -34,7 +38,10 @@ pub enum ViewerError {
 impl ViewerError {
     /// Whether the user gave bad input (exit code 2), not a failed write.
     pub fn is_usage(&self) -> bool {
-        !matches!(self, ViewerError::Io { .. } | ViewerError::Mcap { .. })
+        !matches!(
+            self,
+            ViewerError::Io { .. } | ViewerError::Mcap { .. } | ViewerError::Network(_)
+        )
     }
 }
 

@@ -21,6 +21,12 @@
 //! exposes `window.replay` (`ready`, `time`, `setTime(t)`,
 //! `project(agentId)`, `frame()`): see `assets/replay.js`.
 //!
+//! `cbba-report live --config F --keys DIR` is the live view of a running
+//! mission ([`LiveServer`]): it joins the mission's zenoh network as the
+//! read-only observer and streams every agent's state messages,
+//! liveliness and committed plan to the same page over Server-Sent Events
+//! (`window.live` for tests).
+//!
 //! `cbba-report mcap DIR` exports the same mission as MCAP for Foxglove and
 //! Lichtblick ([`mcap_dir`], [`write_mcap`]; topics in docs/mcap.md): the
 //! world, paths and bodies once, the agents' poses, the moving tasks and
@@ -29,6 +35,7 @@
 
 mod error;
 mod foxglove;
+mod live;
 mod model;
 mod page;
 
@@ -39,8 +46,14 @@ pub use foxglove::{
     POSITION_ROUNDING, TOPIC_AGENTS, TOPIC_MOVING_TASKS, TOPIC_OBSTACLES, TOPIC_PATHS, TOPIC_TASKS,
     TOPIC_TASK_STATES, TOPIC_WORLD, WORLD_FRAME,
 };
+pub use live::{
+    agreed, decode_plan, live_replay, winners, LiveAgent, LiveOptions, LiveServer, LiveSnapshot,
+    LiveState,
+};
 pub use model::{
     agent_colour, build_replay, default_config, Replay, ReplayAgent, ReplayTask, AGENT_COLOURS,
     ROUNDING,
 };
-pub use page::{render_html, replay_dir, write_replay, REPLAY_FILE, THREE_VERSION};
+pub use page::{
+    render_html, render_live_html, replay_dir, write_replay, REPLAY_FILE, THREE_VERSION,
+};

@@ -26,6 +26,16 @@ const THREE_MODULE: &str = include_str!("../assets/three/three.module.min.js");
 /// one pass (inserted text is never scanned again, so a task named
 /// `{{DATA}}` stays a name).
 pub fn render_html(replay: &Replay) -> Result<String> {
+    render(replay, "null")
+}
+
+/// The page of the live view (`cbba-report live`): [`render_html`] of
+/// `replay` that, once loaded, connects to the server's `/events` stream.
+pub fn render_live_html(replay: &Replay) -> Result<String> {
+    render(replay, r#"{"events":"/events"}"#)
+}
+
+fn render(replay: &Replay, live: &str) -> Result<String> {
     let json = serde_json::to_string(replay).map_err(|e| ViewerError::Usage(e.to_string()))?;
     // `<` only occurs inside JSON strings, where `\u003c` means the same:
     // the data can then never close its <script> element.
@@ -46,6 +56,7 @@ pub fn render_html(replay: &Replay) -> Result<String> {
             "THREE_MODULE" => THREE_MODULE,
             "THREE_VERSION" => THREE_VERSION,
             "DATA" => &data,
+            "LIVE" => live,
             "APP" => APP,
             other => {
                 return Err(ViewerError::Usage(format!(
@@ -173,7 +184,10 @@ reward = 1
         assert!(html.contains("<title>replay: &lt;m&gt;</title>"));
         // The name is data: neither substituted nor able to end the script.
         assert!(html.contains(r#""name":"{{DATA}}\u003c/script>""#));
-        // three's core and module builds, the data, the app.
-        assert_eq!(html.matches("</script>").count(), 4);
+        // three's core and module builds, the data, the live settings, the app.
+        assert_eq!(html.matches("</script>").count(), 5);
+        assert!(html.contains(r#"<script type="application/json" id="live-config">null</script>"#));
+        let live = render_live_html(&replay).unwrap();
+        assert!(live.contains(r#"id="live-config">{"events":"/events"}</script>"#));
     }
 }

@@ -30,6 +30,7 @@ fn well_formed(m: &Mission, sender: usize) -> StateMessage {
         digest,
         converged: false,
         done: false,
+        plans: 0,
     };
     StateMessage {
         version: WIRE_VERSION,
@@ -40,6 +41,7 @@ fn well_formed(m: &Mission, sender: usize) -> StateMessage {
         digest,
         gossip,
         bidding: false,
+        plans: 0,
     }
 }
 
