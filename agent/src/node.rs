@@ -414,6 +414,9 @@ pub struct Node {
     reserve_version: u64,
     /// The reservation version the adopted state's bids were made under.
     honest_under: u64,
+    /// (since start, bundle) at every bundle change, oldest first, at most
+    /// `cbba_results::MAX_BUNDLE_CHANGES` (the latest kept).
+    bundle_log: std::collections::VecDeque<(Duration, Vec<usize>)>,
 }
 
 impl Node {
@@ -465,6 +468,7 @@ impl Node {
             book_sent: None,
             reserve_version: 0,
             honest_under: 0,
+            bundle_log: std::collections::VecDeque::new(),
             cbba,
             start,
             unix_start_ms,
@@ -1163,6 +1167,11 @@ impl Node {
         }
     }
 
+    /// Every bundle change (time since start, bundle), oldest first.
+    pub fn bundle_log(&self) -> impl Iterator<Item = &(Duration, Vec<usize>)> {
+        self.bundle_log.iter()
+    }
+
     /// The plan book (ours at `me`), for the result file and tests.
     pub fn plan_book(&self) -> &[Option<PlanEntry>] {
         &self.book
@@ -1265,6 +1274,12 @@ impl Node {
         );
         if fp == self.fingerprint {
             return false;
+        }
+        if fp.1 != self.fingerprint.1 {
+            if self.bundle_log.len() >= cbba_results::MAX_BUNDLE_CHANGES {
+                self.bundle_log.pop_front();
+            }
+            self.bundle_log.push_back((now - self.start, fp.1.clone()));
         }
         self.fingerprint = fp;
         self.last_change = now;

@@ -24,8 +24,8 @@ use crate::worker::{plan_points, BundleWorker, Commit, Report};
 use crate::{AgentConfig, AgentError, Result, Security};
 use cbba::CbbaAgent;
 use cbba_results::{
-    duplicate_result_path, write_result, write_result_at, AgentResult, AgentStatus, Counters,
-    DeclineReason, DeclinedTask, TaskView,
+    duplicate_result_path, write_result, write_result_at, AgentResult, AgentStatus, BundleChange,
+    Counters, DeclineReason, DeclinedTask, TaskView,
 };
 use netem::{Netem, StatsSnapshot};
 use std::future::Future;
@@ -495,6 +495,13 @@ fn result(
                     cbba::Declined::NoPositiveScore => DeclineReason::NoPositiveScore,
                     cbba::Declined::Reserved => DeclineReason::Reserved,
                 },
+            })
+            .collect(),
+        bundle_changes: node
+            .bundle_log()
+            .map(|(at, b)| BundleChange {
+                at_s: at.as_secs_f64(),
+                bundle: b.iter().map(|&j| name(j)).collect(),
             })
             .collect(),
     }

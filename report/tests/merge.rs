@@ -131,6 +131,7 @@ fn result(s: &Scenario, id: usize, path: &[&str], winners: &[Option<usize>]) -> 
         longest_stall_s: 0.1,
         released_after_stall: false,
         declined: vec![],
+        bundle_changes: vec![],
     }
 }
 

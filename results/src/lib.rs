@@ -16,6 +16,6 @@ pub use file::{duplicate_result_path, read_result, result_path, write_result, wr
 pub use ports::{free_ports, listen_port_range};
 pub use trajectory::{bezier, Trajectory};
 pub use types::{
-    AgentResult, AgentStatus, Counters, DeclineReason, DeclinedTask, LegResult, TaskView,
-    TransportKind,
+    AgentResult, AgentStatus, BundleChange, Counters, DeclineReason, DeclinedTask, LegResult,
+    TaskView, TransportKind, MAX_BUNDLE_CHANGES,
 };

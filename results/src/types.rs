@@ -275,6 +275,22 @@ pub struct AgentResult {
     /// a task only if every survivor with room declined it.
     #[serde(default)]
     pub declined: Vec<DeclinedTask>,
+    /// Every change of its bundle, oldest first (the replay's auction
+    /// panel; at most [`MAX_BUNDLE_CHANGES`], the latest kept).
+    #[serde(default)]
+    pub bundle_changes: Vec<BundleChange>,
+}
+
+/// Most bundle changes an agent records.
+pub const MAX_BUNDLE_CHANGES: usize = 10_000;
+
+/// The agent's bundle from `at_s` on.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BundleChange {
+    /// Seconds since the agent started.
+    pub at_s: f64,
+    /// Task names in bundle order.
+    pub bundle: Vec<String>,
 }
 
 /// An unassigned task an agent with room did not bid on.

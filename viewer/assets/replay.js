@@ -470,6 +470,11 @@ function auctionChart() {
     s += `<text x="${left - 6}" y="${y + 3}" text-anchor="end">${esc(a.name)}</text>`;
     if (r) {
       s += `<line x1="${x(0)}" x2="${x(r.wall_time_s)}" y1="${y}" y2="${y}" stroke="${a.colour}" stroke-width="3" stroke-opacity=".35"/>`;
+      // Every bundle change the agent recorded, with its bundle as a tooltip.
+      for (const b of r.bundle_changes || []) {
+        s += `<line class="bundle-change" x1="${x(b.at_s)}" x2="${x(b.at_s)}" y1="${y - 5}" y2="${y + 5}" stroke="${a.colour}" stroke-width="1">` +
+          `<title>${esc(`${a.name} at ${b.at_s.toFixed(2)} s: [${b.bundle.join(", ")}]`)}</title></line>`;
+      }
       if (r.first_bundle_s != null) s += `<circle cx="${x(r.first_bundle_s)}" cy="${y}" r="3.5" fill="${a.colour}"/>`;
       s += `<rect x="${x(r.converged_after_s) - 3}" y="${y - 3}" width="6" height="6" fill="none" stroke="${a.colour}" stroke-width="1.5"/>`;
       if (r.agreed_after_s != null) s += `<path d="M${x(r.agreed_after_s) - 4} ${y} l3 3 l5 -6" fill="none" stroke="#111" stroke-width="1.5"/>`;
@@ -478,7 +483,7 @@ function auctionChart() {
     if (a.killed_at_s != null) s += `<text x="${x(a.killed_at_s)}" y="${y + 4}" text-anchor="middle" fill="#c00" font-size="12">✕</text>`;
     s += "</g>";
   });
-  s += `<text x="${left}" y="11" fill="#555">● first bundle  □ last change  ✓ agreed  ✕ killed</text>`;
+  s += `<text x="${left}" y="11" fill="#555">| bundle change  ● first bundle  □ last change  ✓ agreed  ✕ killed</text>`;
   document.getElementById("auction-chart").innerHTML = s + "</svg>";
 }
 

@@ -165,6 +165,22 @@ fn check_page(page: &Path, replay: &viewer::Replay, out: &Path) -> Result<Durati
 
     check_click(&mut b, replay)?;
 
+    // The auction panel marks every bundle change the agents recorded.
+    let recorded: usize = replay
+        .agents
+        .iter()
+        .filter_map(|a| a.run.as_ref())
+        .map(|r| r.bundle_changes.len())
+        .sum();
+    let drawn = b
+        .eval("document.querySelectorAll('#auction-chart .bundle-change').length")?
+        .as_u64()
+        .context("bundle-change count")? as usize;
+    ensure!(
+        drawn == recorded && recorded > 0,
+        "{drawn} bundle changes drawn, {recorded} recorded"
+    );
+
     let errors = b.errors();
     ensure!(errors.is_empty(), "console errors:\n{}", errors.join("\n"));
     eprintln!(
