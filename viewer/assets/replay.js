@@ -458,6 +458,13 @@ function auctionChart() {
     s += `<line x1="${x(v)}" x2="${x(v)}" y1="${top - 4}" y2="${H - 20}" stroke="#eee"/>`;
     s += `<text x="${x(v)}" y="${H - 8}" text-anchor="middle" fill="#666">${v.toFixed(1)} s</text>`;
   }
+  // Partitions injected by the scenario (netem, ms from each agent's start).
+  for (const p of data.partitions || []) {
+    const x0 = x(p.start_ms / 1000), x1 = x(Math.min(end, p.end_ms == null ? end : p.end_ms / 1000));
+    const groups = p.groups.map((g) => "[" + g.map((k) => data.agents[k] ? data.agents[k].name : k).join(", ") + "]").join(" ");
+    s += `<rect class="partition" x="${x0}" y="${top - 4}" width="${Math.max(1, x1 - x0)}" height="${H - 20 - top + 4}" fill="#d9534f" fill-opacity=".12">` +
+      `<title>${esc(`partition ${groups} from ${(p.start_ms / 1000).toFixed(1)} s` + (p.end_ms == null ? ", never heals" : ` to ${(p.end_ms / 1000).toFixed(1)} s`))}</title></rect>`;
+  }
   rows.forEach((a, i) => {
     const y = top + i * rowH + rowH / 2;
     const r = a.run;
@@ -483,7 +490,7 @@ function auctionChart() {
     if (a.killed_at_s != null) s += `<text x="${x(a.killed_at_s)}" y="${y + 4}" text-anchor="middle" fill="#c00" font-size="12">✕</text>`;
     s += "</g>";
   });
-  s += `<text x="${left}" y="11" fill="#555">| bundle change  ● first bundle  □ last change  ✓ agreed  ✕ killed</text>`;
+  s += `<text x="${left}" y="11" fill="#555">| bundle change  ● first bundle  □ last change  ✓ agreed  ✕ killed  ▮ partition</text>`;
   document.getElementById("auction-chart").innerHTML = s + "</svg>";
 }
 

@@ -492,6 +492,7 @@ pub fn live_replay(scenario: &Scenario) -> Replay {
                 conflict: false,
             })
             .collect(),
+        partitions: crate::model::partitions_of(scenario),
     }
 }
 

@@ -53,6 +53,18 @@ pub struct Replay {
     pub agents: Vec<ReplayAgent>,
     /// Every task of the scenario, in scenario order.
     pub tasks: Vec<ReplayTask>,
+    /// The scenario's partitions (`[[netem.partitions]]`, ms from each
+    /// agent's start): the auction panel shades them.
+    pub partitions: Vec<scenario::Partition>,
+}
+
+/// The partitions a scenario injects (none without `[netem]`).
+pub fn partitions_of(scenario: &scenario::Scenario) -> Vec<scenario::Partition> {
+    scenario
+        .netem
+        .as_ref()
+        .map(|n| n.partitions.clone())
+        .unwrap_or_default()
 }
 
 /// One agent: its scenario entry, colour and what it reported.
@@ -125,6 +137,7 @@ pub(crate) fn gather(scenario: &Scenario, dir: &Path, rounding: Option<f64>) -> 
         world: scenario.world.clone(),
         agents,
         tasks,
+        partitions: partitions_of(scenario),
     })
 }
 
@@ -286,5 +299,23 @@ pub fn default_config(dir: &Path) -> Result<PathBuf> {
             r.mission,
             config.display()
         )))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_page_gets_the_scenarios_partitions() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let with = scenario::Scenario::load(root.join("configs/paper-exp2-partition.toml"))
+            .expect("paper-exp2-partition loads");
+        let parts = partitions_of(&with);
+        assert_eq!(parts, with.netem.as_ref().expect("netem").partitions);
+        assert!(!parts.is_empty());
+        let without = scenario::Scenario::load(root.join("configs/paper-exp2.toml"))
+            .expect("paper-exp2 loads");
+        assert!(partitions_of(&without).is_empty());
     }
 }

@@ -179,6 +179,7 @@ reward = 1
             world: scenario.world.clone(),
             agents: Vec::new(),
             tasks: vec![task],
+            partitions: Vec::new(),
         };
         let html = render_html(&replay).unwrap();
         assert!(html.contains("<title>replay: &lt;m&gt;</title>"));
