@@ -298,7 +298,7 @@ fn serve(
                     // Bids = what is flown: when the current path no longer
                     // flies the trajectory its bids were made with, bid again.
                     if r.honest_under != r.version && flyer.is_none() && !agent.path().is_empty() {
-                        let (_, legs) = flown(&scenario, &agent, &mut scorer, None);
+                        let (_, _, legs) = flown(&scenario, &agent, &mut scorer, None);
                         let points =
                             plan_points(scenario.agents[me].start, &legs, scenario.mission.horizon);
                         if r.own_plan.as_ref() != Some(&points) {
@@ -375,21 +375,28 @@ fn reservations(scenario: &Scenario, plans: &[(usize, Vec<[f64; 4]>)]) -> Vec<Re
 
 /// The legs `agent`'s path is flown with: the bid legs (ST-GCS bids), or
 /// with `flyer` the ST-GCS legs of the path that straight-line bids won
-/// (up to the first it cannot fly). Also returns the bid legs' path.
+/// (up to the first it cannot fly). Also returns the bid legs' path and
+/// the flown path (task ids; a prefix of the bid path).
 fn flown(
     scenario: &Scenario,
     agent: &CbbaAgent,
     scorer: &mut AnyScorer,
     flyer: Option<&mut StgcsScorer>,
-) -> (cbba::CommittedPath, Vec<LegResult>) {
+) -> (cbba::CommittedPath, Vec<usize>, Vec<LegResult>) {
     let bid = agent.committed(scorer);
-    let (legs, plans) = match flyer {
-        None => (bid.legs.clone(), scorer.leg_plans(&bid.path)),
+    // The trajectories of the legs that can be flown: an infeasible path
+    // has none of its own, its feasible prefix does.
+    let (legs, path, plans) = match flyer {
+        None => {
+            let path: Vec<usize> = bid.legs.iter().map(|l| l.task).collect();
+            let plans = scorer.leg_plans(&path);
+            (bid.legs.clone(), path, plans)
+        }
         Some(f) => {
             let eval = f.evaluate(&bid.path);
             let path: Vec<usize> = eval.legs.iter().map(|l| l.task).collect();
             let plans = f.leg_plans(&path);
-            (eval.legs, plans)
+            (eval.legs, path, plans)
         }
     };
     let results = legs
@@ -422,7 +429,7 @@ fn flown(
             }
         })
         .collect();
-    (bid, results)
+    (bid, path, results)
 }
 
 /// A whole trajectory as a space-time polyline: waiting at `start` from
@@ -463,13 +470,9 @@ fn commit(
     scorer: &mut AnyScorer,
     flyer: Option<&mut StgcsScorer>,
 ) -> Commit {
-    let (bid, legs) = flown(scenario, agent, scorer, flyer);
+    let (bid, path, legs) = flown(scenario, agent, scorer, flyer);
     let declined = (0..scenario.tasks.len())
         .filter_map(|j| agent.declined(scorer, j).map(|d| (j, d)))
-        .collect();
-    let path: Vec<usize> = legs
-        .iter()
-        .filter_map(|l| scenario.tasks.iter().position(|t| t.name == l.task))
         .collect();
     let arrivals: Vec<f64> = legs.iter().map(|l| l.arrival).collect();
     let finish_time = match (path.last(), legs.last()) {
